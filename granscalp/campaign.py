@@ -1,0 +1,149 @@
+"""A campaign folder: its resolved config, its runs' states, their preparation and their products.
+
+Layout::
+
+    <out>/campaign.yaml        resolved campaign (every run's parameters, versions)
+    <out>/summary.csv          one row per run (see ``summary``)
+    <out>/<run_id>/            one folder per run:
+        params.json            the engine's input (parameters, diameters)
+        biaxial.py             the exact engine script that ran
+        engine.log             the engine's output
+        status.json            state: pending, running, completed, failed
+        result.h5              tables and attributes (written last, atomically)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import __version__, engine, psd, reduce, store
+from .config import Config
+from .errors import CampaignError, EngineError
+from .sweep import RunSpec, canonical_json
+
+STATUS_FILE = "status.json"
+RESULT_FILE = "result.h5"
+
+
+def out_dir(cfg: Config, override: str | None = None) -> Path:
+    """The campaign's output folder: ``--out``, ``campaign.out`` or ``runs/<name>``."""
+    return Path(override or cfg.campaign.out or f"runs/{cfg.campaign.name}")
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Build | None) -> None:
+    """Write ``campaign.yaml``: the source, the versions and every run's resolved parameters."""
+    out.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "granscalp_version": __version__,
+        "yade": {"build": build.name, "version": build.version} if build else None,
+        "source": cfg.source,
+        "campaign": {"name": cfg.campaign.name, "out": str(out)},
+        "execution": {"jobs": cfg.execution.jobs, "timeout_s": cfg.execution.timeout_s},
+        "sweep": {"grid": cfg.sweep.grid, "replicates": cfg.sweep.replicates},
+        "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],
+    }
+    write_atomic(out / "campaign.yaml", yaml.safe_dump(doc, sort_keys=False))
+
+
+def read_resolved(out: Path) -> dict:
+    """The resolved campaign of a folder written by ``sweep``."""
+    path = Path(out) / "campaign.yaml"
+    if not path.is_file():
+        raise CampaignError(f"campaign: expected {path} (written by 'granscalp sweep'), got no such file")
+    return yaml.safe_load(path.read_text())
+
+
+def read_status(run_dir: Path) -> dict:
+    try:
+        return json.loads((run_dir / STATUS_FILE).read_text())
+    except (OSError, ValueError):
+        return {"status": "pending"}
+
+
+def write_status(run_dir: Path, **fields) -> dict:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    status = {**fields, "updated": time.time()}
+    write_atomic(run_dir / STATUS_FILE, json.dumps(status, indent=1))
+    return status
+
+
+def is_complete(run_dir: Path) -> bool:
+    """A run is complete when its status says so *and* its HDF5 product opens with a summary."""
+    if read_status(run_dir).get("status") != "completed" or not (run_dir / RESULT_FILE).is_file():
+        return False
+    try:
+        return "summary" in store.read_attrs(run_dir / RESULT_FILE)
+    except OSError:
+        return False
+
+
+def diameters_for(params: dict) -> np.ndarray:
+    """Sample the run's disk diameters (m) from its PSD parameters."""
+    s = params["sample"]
+    curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
+    n = s["n_particles"] or curve.derived_count(s["n_classes"], s["min_class_count"])
+    return psd.sample_diameters(curve, n, s["n_classes"], s["seed"])
+
+
+def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
+    """Sample the PSD and write the engine's inputs; return the engine command."""
+    if run_dir.exists():
+        for stale in ("snapshots", "history.npz", "engine.json", "progress.json", RESULT_FILE):
+            path = run_dir / stale
+            if path.is_dir():
+                for child in path.iterdir():
+                    child.unlink()
+            elif path.exists():
+                path.unlink()
+    diameters = diameters_for(spec.params)
+    return engine.prepare(run_dir, spec.params, [float(d) for d in diameters], build)
+
+
+def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s: float) -> dict:
+    """Parse the engine's exports, reduce them and write ``result.h5``; return the run summary."""
+    snapshots = store.read_snapshots(run_dir)
+    if not snapshots:
+        raise EngineError(f"run {spec.run_id}: expected snapshots in {run_dir / 'snapshots'}, got none")
+    history = store.read_history(run_dir)
+    engine_info = json.loads((run_dir / "engine.json").read_text())
+    thickness = spec.params["sample"]["thickness"]
+    reduced = reduce.reduce_snapshots(snapshots, thickness)
+    summary = reduce.steady_state(reduced, spec.params["loading"]["steady_state_start"])
+    s = spec.params["sample"]
+    curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
+    summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
+    summary["n_particles"] = int(len(snapshots[0]["bodies"]))
+    summary["wall_time_s"] = wall_time_s
+    attrs = {
+        "run_id": spec.run_id,
+        "params": spec.params,
+        "swept": spec.swept,
+        "seed": s["seed"],
+        "granscalp_version": __version__,
+        "yade_version": engine_info["yade_version"],
+        "yade_precision": engine_info["precision"],
+        "yade_build": build.name,
+        "engine": engine_info,
+        "host": platform.node(),
+        "params_hash": canonical_json(spec.params),
+        "summary": summary,
+    }
+    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, history, reduced)
+    return summary

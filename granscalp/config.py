@@ -1,0 +1,397 @@
+"""Typed, validated campaign configuration read from YAML.
+
+Every section is a frozen dataclass; each field carries a check (its metadata)
+so that a bad value is reported with its key path, what was expected and what
+was found, e.g. ``sample.size_span: expected a number in [0, 1), got 1.2
+(configs/demo.yaml)``.  Unknown keys get a "did you mean" suggestion.  Values
+are data: YAML is read with a safe loader and nothing is evaluated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+BUILDS = ("double", "longdouble", "float128", "mpfr150")
+
+#: Short names accepted in ``sweep.grid`` for the PSD parameters of the paper.
+ALIASES = {"s": "sample.size_span", "a": "sample.shape_a", "b": "sample.shape_b"}
+
+
+# --------------------------------------------------------------------- checks
+@dataclass(frozen=True)
+class Number:
+    """A real or integer value within bounds."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+    optional: bool = False
+
+    def describe(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        if self.lo == -math.inf and self.hi == math.inf:
+            text = kind
+        elif self.hi == math.inf:
+            text = f"{kind} {'>' if self.lo_open else '>='} {self.lo:g}"
+        elif self.lo == -math.inf:
+            text = f"{kind} {'<' if self.hi_open else '<='} {self.hi:g}"
+        else:
+            left = "(" if self.lo_open else "["
+            right = ")" if self.hi_open else "]"
+            text = f"{kind} in {left}{self.lo:g}, {self.hi:g}{right}"
+        return text + (" or null" if self.optional else "")
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if value is None and self.optional:
+            return None
+        bad = isinstance(value, bool) or not isinstance(value, (int, float))
+        if not bad and self.integer and not float(value).is_integer():
+            bad = True
+        if not bad:
+            v = float(value)
+            bad = not math.isfinite(v) or (
+                v < self.lo or v > self.hi or (self.lo_open and v == self.lo) or (self.hi_open and v == self.hi)
+            )
+        if bad:
+            raise ConfigError(f"{key}: expected {self.describe()}, got {value!r}")
+        return int(value) if self.integer else float(value)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of a fixed set of strings."""
+
+    options: tuple[str, ...]
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if value not in self.options:
+            raise ConfigError(f"{key}: expected one of {', '.join(self.options)}, got {value!r}")
+        return value
+
+
+@dataclass(frozen=True)
+class Text:
+    """A non-empty string (optional: null allowed)."""
+
+    optional: bool = False
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if value is None and self.optional:
+            return None
+        if not isinstance(value, str) or not value.strip():
+            raise ConfigError(f"{key}: expected a non-empty string, got {value!r}")
+        return value
+
+
+def _f(default: Any, check: Any, doc: str) -> Any:
+    return field(default=default, metadata={"check": check, "doc": doc})
+
+
+POSITIVE = Number(lo=0.0, lo_open=True)
+POSITIVE_INT = Number(lo=1, integer=True)
+
+
+# ------------------------------------------------------------------- sections
+@dataclass(frozen=True)
+class Sample:
+    """The grains: PSD of eqs. 1-3, count, density and initial placement."""
+
+    n_particles: int | None = _f(1000, Number(lo=2, integer=True, optional=True), "number of disks; null: derived")
+    d_max: float = _f(0.15, POSITIVE, "largest diameter (m)")
+    size_span: float = _f(0.5, Number(lo=0.0, hi=1.0, hi_open=True), "s = (dmax-dmin)/(dmax+dmin)")
+    shape_a: float = _f(1.0, POSITIVE, "beta shape parameter a")
+    shape_b: float = _f(1.0, POSITIVE, "beta shape parameter b")
+    n_classes: int = _f(20, POSITIVE_INT, "number of size classes N_c")
+    min_class_count: int = _f(10, POSITIVE_INT, "fewest disks in a class when n_particles is derived")
+    seed: int = _f(1, Number(lo=0, integer=True), "random seed of sizes and placement")
+    density: float = _f(2700.0, POSITIVE, "grain density (kg/m^3)")
+    thickness: float = _f(1.0, POSITIVE, "disk thickness t (m)")
+    initial_solid_fraction: float = _f(0.5, Number(lo=0.0, hi=0.7, lo_open=True), "solid fraction of the placement")
+    aspect_ratio: float = _f(1.0, Number(lo=0.1, hi=10.0), "initial box height / width")
+
+
+@dataclass(frozen=True)
+class Material:
+    """Contact law: linear elastic, Coulomb friction, normal viscous damper."""
+
+    friction: float = _f(0.4, Number(lo=0.0), "grain-grain friction coefficient during shear")
+    wall_friction: float = _f(0.0, Number(lo=0.0), "grain-wall friction coefficient")
+    stiffness_level: float = _f(1.0e4, POSITIVE, "kn / (p t), dimensionless")
+    stiffness_ratio: float = _f(0.5, POSITIVE, "kt / kn")
+    normal_damping: float = _f(0.7, Number(lo=0.0, hi=1.0), "normal damping, fraction of critical")
+
+
+@dataclass(frozen=True)
+class Compaction:
+    """Isotropic compaction to the confining pressure."""
+
+    friction: float = _f(0.0, Number(lo=0.0), "grain-grain friction during compaction")
+    stress_tolerance: float = _f(0.01, Number(lo=0.0, hi=1.0, lo_open=True, hi_open=True), "|sigma_wall - p| / p")
+    unbalanced_force: float = _f(0.01, POSITIVE, "YADE unbalanced force ratio at rest")
+    max_steps: int = _f(2_000_000, POSITIVE_INT, "give up after this many steps")
+    check_period: int = _f(500, POSITIVE_INT, "steps between convergence checks")
+
+
+@dataclass(frozen=True)
+class Loading:
+    """Biaxial shear at constant confining stress."""
+
+    confining_pressure: float = _f(1.0e4, POSITIVE, "p on the walls (Pa)")
+    inertial_number: float = _f(1.0e-3, Number(lo=0.0, hi=1.0, lo_open=True), "I = strain_rate d sqrt(rho/p)")
+    axial_strain: float = _f(0.3, Number(lo=0.0, hi=0.9, lo_open=True), "final axial strain")
+    export_interval: float = _f(0.01, POSITIVE, "axial strain between contact exports")
+    steady_state_start: float = _f(0.15, Number(lo=0.0), "axial strain where the steady window starts")
+
+
+@dataclass(frozen=True)
+class Engine:
+    """How YADE integrates."""
+
+    build: str = _f("double", Choice(BUILDS), "YADE precision build")
+    timestep_safety: float = _f(0.5, Number(lo=0.0, hi=1.0, lo_open=True), "GlobalStiffnessTimeStepper safety")
+    timestep_cap: float = _f(0.5, POSITIVE, "dt cap c in c sqrt(m_min / kn)")
+    control_period: int = _f(10, POSITIVE_INT, "steps between wall-force updates")
+    history_period: int = _f(100, POSITIVE_INT, "steps between wall history samples")
+    threads: int = _f(1, POSITIVE_INT, "OpenMP threads per run")
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where and how many runs at a time."""
+
+    jobs: int = _f(1, POSITIVE_INT, "runs at a time on the local backend")
+    timeout_s: float | None = _f(None, Number(lo=0.0, lo_open=True, optional=True), "per-run wall-time limit (s)")
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Grid (cartesian product) over dotted parameter keys, and replicates."""
+
+    grid: dict = _f(dataclasses.MISSING, None, "key -> list of values")
+    replicates: int = _f(1, POSITIVE_INT, "seeds per grid point: seed, seed+1, ...")
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """Name and output folder of the campaign."""
+
+    name: str = _f("campaign", Text(), "campaign name")
+    out: str | None = _f(None, Text(optional=True), "output folder (default runs/<name>)")
+
+
+#: The sections a single run is made of (resolved per run by the sweep).
+RUN_SECTIONS = {"sample": Sample, "material": Material, "compaction": Compaction, "loading": Loading, "engine": Engine}
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole campaign: the base run, the sweep and the execution settings."""
+
+    campaign: Campaign
+    sample: Sample
+    material: Material
+    compaction: Compaction
+    loading: Loading
+    engine: Engine
+    execution: Execution
+    sweep: Sweep
+    source: str = ""
+
+    def base_run(self) -> dict[str, dict[str, Any]]:
+        """The run parameters before the sweep, as nested plain data."""
+        return {name: dataclasses.asdict(getattr(self, name)) for name in RUN_SECTIONS}
+
+
+SECTIONS = {**RUN_SECTIONS, "campaign": Campaign, "execution": Execution, "sweep": Sweep}
+
+
+# -------------------------------------------------------------------- loading
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """Safe YAML loader that refuses duplicated mapping keys."""
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise ConfigError(
+                f"{key}: expected each key once, got it twice (line {key_node.start_mark.line + 1})"
+            )
+        seen[key] = loader.construct_object(value_node, deep=deep)
+    return seen
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _suggest(key: str, options: list[str]) -> str:
+    match = difflib.get_close_matches(key, options, n=1)
+    return f"; did you mean '{match[0]}'?" if match else f"; known keys: {', '.join(sorted(options))}"
+
+
+def _build_section(cls: type, data: Any, path: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of keys, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            raise ConfigError(f"{path}.{key}: unknown key{_suggest(str(key), list(fields))}")
+    values = {}
+    for name, f in fields.items():
+        if name in data:
+            check = f.metadata.get("check")
+            values[name] = check(data[name], f"{path}.{name}") if check else data[name]
+        elif f.default is dataclasses.MISSING:
+            raise ConfigError(f"{path}.{name}: expected a value, got nothing (the key is required)")
+    return cls(**values)
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Parse ``dotted.key=value`` (the value read as YAML data) from ``--set``."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip() or any(not part for part in key.strip().split(".")):
+        raise ConfigError(f"--set: expected dotted.key=value, got {text!r}")
+    try:
+        value = yaml.load(raw, Loader=_UniqueKeyLoader) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {key}: expected a YAML value, got {raw!r} ({exc.__class__.__name__})") from None
+    parts = key.strip().split(".")
+    if parts[:2] == ["sweep", "grid"] and len(parts) > 2:
+        parts = ["sweep", "grid", ".".join(parts[2:])]
+    return parts, value
+
+
+def apply_override(raw: dict, parts: list[str], value: Any) -> None:
+    """Set ``raw[parts[0]][parts[1]]... = value`` in the raw YAML mapping."""
+    node = raw
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.get(part)
+        if nxt is None:
+            nxt = node[part] = {}
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"--set {'.'.join(parts)}: {'.'.join(parts[: i + 1])} is not a mapping")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def load(path: str | Path, overrides: tuple[str, ...] | list[str] = ()) -> Config:
+    """Read, override and validate a campaign config.
+
+    Parameters
+    ----------
+    path
+        YAML file.
+    overrides
+        ``dotted.key=value`` strings applied before validation.
+
+    Raises
+    ------
+    ConfigError
+        On any invalid key or value, with the key path and the file name.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config: expected an existing YAML file, got {str(path)!r} (no such file)")
+    try:
+        raw = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} ({path})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or exc.__class__.__name__
+        raise ConfigError(f"config: expected valid YAML, got a syntax error{where}: {problem} ({path})") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"config: expected a mapping of sections, got {type(raw).__name__} ({path})")
+    try:
+        for text in overrides:
+            apply_override(raw, *parse_override(text))
+        return from_dict(raw, source=str(path), default_name=path.stem)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} ({path})") from None
+
+
+def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Config:
+    """Validate a raw mapping into a :class:`Config` (see :func:`load`)."""
+    for key in raw:
+        if key not in SECTIONS:
+            raise ConfigError(f"{key}: unknown section{_suggest(str(key), list(SECTIONS))}")
+    raw = dict(raw)
+    campaign = dict(raw.get("campaign") or {})
+    campaign.setdefault("name", default_name)
+    raw["campaign"] = campaign
+    sections = {name: _build_section(cls, raw.get(name), name) for name, cls in SECTIONS.items()}
+    sections["sweep"] = dataclasses.replace(sections["sweep"], grid=_check_sweep(sections["sweep"].grid))
+    cfg = Config(**sections, source=source)
+    _check_consistency(cfg)
+    return cfg
+
+
+def resolve_key(key: str) -> str:
+    """Map a sweep key (alias or dotted path) to its dotted path, or raise."""
+    dotted = ALIASES.get(key, key)
+    section, _, name = dotted.partition(".")
+    if section not in RUN_SECTIONS:
+        options = list(ALIASES) + [f"{s}.{f.name}" for s, c in RUN_SECTIONS.items() for f in dataclasses.fields(c)]
+        raise ConfigError(f"sweep.grid.{key}: unknown parameter{_suggest(key, options)}")
+    names = [f.name for f in dataclasses.fields(RUN_SECTIONS[section])]
+    if name not in names:
+        raise ConfigError(f"sweep.grid.{key}: unknown parameter{_suggest(name, names)}")
+    return dotted
+
+
+def _check_sweep(grid: Any) -> dict[str, list]:
+    """Validate ``sweep.grid``; return it keyed by dotted paths with checked values."""
+    if not isinstance(grid, dict) or not grid:
+        raise ConfigError(f"sweep.grid: expected a non-empty mapping of parameter -> list of values, got {grid!r}")
+    seen: dict[str, str] = {}
+    normalized: dict[str, list] = {}
+    for key, values in grid.items():
+        dotted = resolve_key(str(key))
+        if dotted in seen:
+            raise ConfigError(f"sweep.grid.{key}: expected each parameter once, got it also as '{seen[dotted]}'")
+        seen[dotted] = str(key)
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"sweep.grid.{key}: expected a non-empty list of values, got {values!r}")
+        section, name = dotted.split(".")
+        f = next(f for f in dataclasses.fields(RUN_SECTIONS[section]) if f.name == name)
+        checked = [f.metadata["check"](value, f"sweep.grid.{key}[{i}]") for i, value in enumerate(values)]
+        if len(set(map(repr, checked))) != len(checked):
+            raise ConfigError(f"sweep.grid.{key}: expected distinct values, got {values!r}")
+        normalized[dotted] = checked
+    return normalized
+
+
+def _check_consistency(cfg: Config) -> None:
+    loading = cfg.loading
+    strains = [loading.axial_strain]
+    grid = cfg.sweep.grid
+    strains = grid.get("loading.axial_strain", strains)
+    starts = grid.get("loading.steady_state_start", [loading.steady_state_start])
+    intervals = grid.get("loading.export_interval", [loading.export_interval])
+    if min(strains) <= max(starts):
+        raise ConfigError(
+            f"loading.steady_state_start: expected a value below loading.axial_strain ({min(strains):g}), "
+            f"got {max(starts):g}"
+        )
+    if max(intervals) > min(strains) / 2:
+        raise ConfigError(
+            f"loading.export_interval: expected at most half of loading.axial_strain ({min(strains) / 2:g}), "
+            f"got {max(intervals):g}"
+        )

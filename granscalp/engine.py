@@ -1,0 +1,127 @@
+"""The YADE engine: finding a precision build and running one run's engine process.
+
+YADE is run as a Python module under its own interpreter (the launcher's
+shebang, Debian's python3), never through the ``yade`` launcher: the launcher
+opens a Python console and an XML-RPC server on every interface, the module
+opens none.  The host never imports yade.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import EngineError
+
+LAUNCHERS = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
+PACKAGES = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
+SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent.parent / "yade_scripts"))
+SCRIPT_NAME = "biaxial.py"
+
+
+@dataclass(frozen=True)
+class Build:
+    """A YADE precision build: its interpreter and module folder."""
+
+    name: str
+    interpreter: str
+    module_path: str
+    version: str
+
+
+def find_build(name: str = "double") -> Build:
+    """Locate the YADE build ``name`` from its Debian launcher script.
+
+    Raises
+    ------
+    EngineError
+        If the launcher or its module folder is missing, with the package to install.
+    """
+    launcher = shutil.which(LAUNCHERS[name])
+    if launcher is None:
+        raise EngineError(
+            f"engine.build: expected YADE's '{LAUNCHERS[name]}' on PATH, got none; "
+            f"install it with: apt-get install -y {PACKAGES[name]}"
+        )
+    text = Path(launcher).read_text(errors="replace")
+    shebang = text.splitlines()[0]
+    interpreter = shebang[2:].strip().split()[0] if shebang.startswith("#!") else "/usr/bin/python3"
+    match = re.search(r"sys\.path\.insert\(1,\s*'([^']+)'\)", text)
+    version = re.search(r"features,version,debugbuild=.*?,'([^']*)'", text)
+    if match is None or not Path(match.group(1), "yade", "__init__.py").is_file():
+        raise EngineError(f"engine.build: expected YADE modules named in {launcher}, got none found")
+    return Build(name, interpreter, match.group(1), version.group(1) if version else "unknown")
+
+
+def engine_params(params: dict, diameters: list[float], build: Build) -> dict:
+    """The data file the engine script reads: run parameters plus sizes and module path."""
+    data = json.loads(json.dumps(params))
+    data["engine"]["module_path"] = build.module_path
+    data["diameters"] = diameters
+    return data
+
+
+def prepare(run_dir: Path, params: dict, diameters: list[float], build: Build) -> list[str]:
+    """Write the script and its data into ``run_dir``; return the command that runs it."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(SCRIPT_DIR / SCRIPT_NAME, run_dir / SCRIPT_NAME)
+    tmp = run_dir / "params.json.tmp"
+    tmp.write_text(json.dumps(engine_params(params, diameters, build), indent=1))
+    tmp.replace(run_dir / "params.json")
+    return [build.interpreter, SCRIPT_NAME, "params.json"]
+
+
+def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Popen:
+    """Start the engine process in ``run_dir``, output to ``engine.log``."""
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1")
+    env.pop("PYTHONPATH", None)
+    env.pop("PYTHONHOME", None)
+    env.pop("VIRTUAL_ENV", None)
+    log = open(run_dir / "engine.log", "wb")
+    try:
+        return subprocess.Popen(
+            command, cwd=run_dir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+            start_new_session=True,
+        )
+    finally:
+        log.close()
+
+
+def stop(process: subprocess.Popen, grace_s: float = 5.0) -> None:
+    """Terminate an engine process group, then kill it if it lingers."""
+    if process.poll() is not None:
+        return
+    try:
+        os.killpg(process.pid, signal.SIGTERM)
+        deadline = time.time() + grace_s
+        while process.poll() is None and time.time() < deadline:
+            time.sleep(0.1)
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    except ProcessLookupError:
+        pass
+
+
+def log_tail(run_dir: Path, lines: int = 8) -> str:
+    """The last lines of a run's engine log (empty if none)."""
+    path = run_dir / "engine.log"
+    if not path.is_file():
+        return ""
+    text = path.read_text(errors="replace").splitlines()
+    return "\n".join(text[-lines:])
+
+
+def read_progress(run_dir: Path) -> dict:
+    """The engine's latest progress record (stage, step, strain), or {}."""
+    try:
+        return json.loads((run_dir / "progress.json").read_text())
+    except (OSError, ValueError):
+        return {}

@@ -1,0 +1,91 @@
+"""Pure expansion of a campaign into run specifications (no I/O, no engine).
+
+A run specification is the full, resolved parameter set of one run as plain
+data, plus a deterministic id derived from it: the same parameters give the
+same id on any machine, and any change of a parameter gives another id.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from .config import Config
+
+#: Short labels of swept keys used in run ids.
+LABELS = {
+    "sample.size_span": "s",
+    "sample.shape_a": "a",
+    "sample.shape_b": "b",
+    "sample.n_particles": "n",
+    "sample.seed": "seed",
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: its id, its resolved parameters and its swept values."""
+
+    run_id: str
+    params: dict[str, dict[str, Any]]
+    swept: dict[str, Any]
+    replicate: int
+
+    def value(self, dotted: str) -> Any:
+        section, name = dotted.split(".")
+        return self.params[section][name]
+
+
+def canonical_json(data: Any) -> str:
+    """JSON text with sorted keys and no spaces: the basis of run ids."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=float)
+
+
+def run_id(params: dict, swept: dict[str, Any]) -> str:
+    """Deterministic id: readable swept values plus a hash of all parameters."""
+    digest = hashlib.sha256(canonical_json(params).encode()).hexdigest()[:10]
+    parts = []
+    for key, value in swept.items():
+        label = LABELS.get(key, key.split(".")[-1])
+        text = f"{value:g}" if isinstance(value, float) else str(value)
+        parts.append(f"{label}{text}")
+    parts.append(f"seed{params['sample']['seed']}")
+    return "_".join(parts) + "-" + digest
+
+
+def expand(cfg: Config) -> list[RunSpec]:
+    """The cartesian product of ``sweep.grid`` times ``sweep.replicates`` seeds.
+
+    Parameters
+    ----------
+    cfg
+        A validated campaign config.
+
+    Returns
+    -------
+    list of RunSpec
+        In grid order (first key slowest), replicates innermost.
+    """
+    base = cfg.base_run()
+    keys = list(cfg.sweep.grid)
+    value_lists = list(cfg.sweep.grid.values())
+    runs = []
+    for combo in itertools.product(*value_lists):
+        for replicate in range(cfg.sweep.replicates):
+            params = copy.deepcopy(base)
+            swept = {}
+            for dotted, value in zip(keys, combo):
+                section, name = dotted.split(".")
+                params[section][name] = value
+                swept[dotted] = value
+            params["sample"]["seed"] = int(params["sample"]["seed"]) + replicate
+            # Types as the config check made them (ints stay ints, floats floats).
+            params = json.loads(canonical_json(params))
+            runs.append(RunSpec(run_id(params, swept), params, swept, replicate))
+    ids = [r.run_id for r in runs]
+    assert len(set(ids)) == len(ids), "duplicate run ids"
+    return runs

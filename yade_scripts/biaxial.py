@@ -1,0 +1,446 @@
+"""Biaxial test of 2D frictional disks, run inside YADE's own Python.
+
+Usage (by the host, from the run folder)::
+
+    /usr/bin/python3 biaxial.py params.json
+
+``params.json`` holds every parameter as data (see ``granscalp.scene``); this
+script never evaluates strings from it.  It imports only what YADE's Python
+has: the standard library, numpy and yade.  YADE is imported as a module, so
+no Python console and no XML-RPC server are opened.
+
+Stages
+------
+1. Random non-overlapping placement of the sampled disks in a loose box.
+2. Isotropic compaction: the four walls are force-controlled at the confining
+   pressure until the wall stresses match it and the packing is at rest.
+3. Biaxial shear: top and bottom walls move at +-v/2 (constant axial strain
+   rate from the inertial number); lateral walls stay force-controlled.
+
+Outputs (in the current folder), every file written under a temporary name
+and renamed:
+
+- ``progress.json``: stage, step, axial strain (read by the host's display);
+- ``snapshots/snap_NNNN.npz``: contacts, bodies and walls at one instant;
+- ``history.npz``: wall positions and forces, sampled regularly;
+- ``engine.json``: YADE version and precision, step counts, timings.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+PARAMS = json.load(open(sys.argv[1]))
+sys.path.insert(1, PARAMS["engine"]["module_path"])
+
+import yade  # noqa: E402
+import yade.config  # noqa: E402
+from yade import utils  # noqa: E402
+from yade.minieigenHP import Vector3  # noqa: E402
+from yade.wrapper import (  # noqa: E402
+    Bo1_Sphere_Aabb,
+    Bo1_Wall_Aabb,
+    ForceResetter,
+    FrictViscoMat,
+    GlobalStiffnessTimeStepper,
+    Ig2_Sphere_Sphere_ScGeom,
+    Ig2_Wall_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys,
+    Law2_ScGeom_FrictViscoPhys_CundallStrackVisco,
+    MatchMaker,
+    NewtonIntegrator,
+    PyRunner,
+)
+
+O = yade.Omega()
+WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
+
+
+def write_json_atomic(path, data):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh)
+    os.replace(tmp, path)
+
+
+def place_disks(radii, solid_fraction, aspect, rng):
+    """Random sequential placement, largest disks first, without overlap.
+
+    Returns the centres (m) and the box (x0, x1, y0, y1) (m).
+    """
+    area = float(np.sum(np.pi * radii**2))
+    box_area = area / solid_fraction
+    width = math.sqrt(box_area / aspect)
+    height = width * aspect
+    order = np.argsort(-radii)
+    r_max = float(radii.max())
+    cell = 2.0 * r_max
+    nx, ny = int(width / cell) + 1, int(height / cell) + 1
+    grid = {}
+    centres = np.zeros((radii.size, 2))
+    for count, i in enumerate(order):
+        r = radii[i]
+        for _attempt in range(20000):
+            x = rng.uniform(r, width - r)
+            y = rng.uniform(r, height - r)
+            cx, cy = int(x / cell), int(y / cell)
+            ok = True
+            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                    for j in grid.get((gx, gy), ()):
+                        dx = centres[j, 0] - x
+                        dy = centres[j, 1] - y
+                        if dx * dx + dy * dy < (radii[j] + r) ** 2:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if ok:
+                centres[i] = (x, y)
+                grid.setdefault((cx, cy), []).append(i)
+                break
+        else:
+            raise RuntimeError(
+                "placement: could not place disk %d of %d at solid fraction %.2f; "
+                "lower sample.initial_solid_fraction" % (count, radii.size, solid_fraction)
+            )
+    return centres, (0.0, width, 0.0, height)
+
+
+class Biaxial:
+    """The scene, its controller and its exports."""
+
+    def __init__(self, params):
+        self.p = params
+        sample, material, loading = params["sample"], params["material"], params["loading"]
+        self.pressure = float(loading["confining_pressure"])
+        self.thickness = float(sample["thickness"])
+        self.kn = float(material["stiffness_level"]) * self.pressure * self.thickness
+        self.radii = 0.5 * np.asarray(params["diameters"], dtype=float)
+        self.d_mean = float(2.0 * self.radii.mean())
+        self.rng = np.random.default_rng(int(sample["seed"]))
+        self.stage = "placement"
+        self.snapshot_index = 0
+        self.history = []
+        self.timings = {}
+        self.t_start = time.time()
+        os.makedirs("snapshots", exist_ok=True)
+
+    # ----------------------------------------------------------------- scene
+    def build(self):
+        sample, material = self.p["sample"], self.p["material"]
+        t0 = time.time()
+        centres, box = place_disks(
+            self.radii, float(sample["initial_solid_fraction"]), float(sample["aspect_ratio"]), self.rng
+        )
+        self.timings["placement_s"] = time.time() - t0
+        density = float(sample["density"])
+        betan = float(material["normal_damping"])
+        self.grain_mat = O.materials.append(
+            FrictViscoMat(
+                density=density,
+                frictionAngle=math.atan(float(self.p["compaction"]["friction"])),
+                betan=betan,
+                label="grains",
+            )
+        )
+        wall_mat = O.materials.append(
+            FrictViscoMat(
+                density=density,
+                frictionAngle=math.atan(float(material["wall_friction"])),
+                betan=betan,
+                label="walls",
+            )
+        )
+        x0, x1, y0, y1 = box
+        walls = [
+            utils.wall(x0, axis=0, sense=1, material=wall_mat),
+            utils.wall(x1, axis=0, sense=-1, material=wall_mat),
+            utils.wall(y0, axis=1, sense=1, material=wall_mat),
+            utils.wall(y1, axis=1, sense=-1, material=wall_mat),
+        ]
+        wall_ids = O.bodies.append(walls)
+        assert wall_ids == [WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP]
+        bodies = []
+        for (x, y), r in zip(centres, self.radii):
+            b = utils.sphere(Vector3(float(x), float(y), 0.0), float(r), material=self.grain_mat)
+            mass = density * math.pi * r * r * self.thickness
+            b.state.mass = mass
+            inertia = 0.5 * mass * r * r
+            b.state.inertia = Vector3(inertia, inertia, inertia)
+            b.state.blockedDOFs = "zXY"
+            bodies.append(b)
+        self.grain_ids = np.asarray(O.bodies.append(bodies))
+        masses = density * np.pi * self.radii**2 * self.thickness
+        # A wall weighs as much as one layer of grains along it.
+        self.wall_mass = float(masses.sum() * self.d_mean / min(x1 - x0, y1 - y0))
+        for wid, dofs in ((WALL_LEFT, "yzXYZ"), (WALL_RIGHT, "yzXYZ"), (WALL_BOTTOM, "xzXYZ"), (WALL_TOP, "xzXYZ")):
+            w = O.bodies[wid]
+            w.dynamic = True
+            w.state.mass = self.wall_mass
+            w.state.inertia = Vector3(1.0, 1.0, 1.0)
+            w.state.blockedDOFs = dofs
+        m_min = float(masses.min())
+        engine = self.p["engine"]
+        self.dt_cap = float(engine["timestep_cap"]) * math.sqrt(m_min / self.kn)
+        self.dt_floor = 1e-6 * self.dt_cap
+        O.engines = [
+            ForceResetter(),
+            InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=0.1 * float(self.radii.min())),
+            InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+                [
+                    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys(
+                        kn=MatchMaker(algo="val", val=self.kn),
+                        kRatio=MatchMaker(algo="val", val=float(material["stiffness_ratio"])),
+                    )
+                ],
+                [Law2_ScGeom_FrictViscoPhys_CundallStrackVisco()],
+            ),
+            GlobalStiffnessTimeStepper(
+                timestepSafetyCoefficient=float(engine["timestep_safety"]),
+                maxDt=self.dt_cap,
+                defaultDt=self.dt_cap,
+                timeStepUpdateInterval=50,
+                label="timestepper",
+            ),
+            NewtonIntegrator(damping=0.0, gravity=Vector3(0, 0, 0), label="newton"),
+            PyRunner(iterPeriod=int(engine["control_period"]), command="SCENE.control()", label="controller"),
+        ]
+        O.dt = self.dt_cap
+        O.timingEnabled = False
+
+    # ------------------------------------------------------------ measures
+    def box(self):
+        x0 = O.bodies[WALL_LEFT].state.pos[0]
+        x1 = O.bodies[WALL_RIGHT].state.pos[0]
+        y0 = O.bodies[WALL_BOTTOM].state.pos[1]
+        y1 = O.bodies[WALL_TOP].state.pos[1]
+        return x0, x1, y0, y1
+
+    def wall_forces(self):
+        """Contact force (N) exerted by the grains on each wall, along its axis."""
+        forces = [0.0, 0.0, 0.0, 0.0]
+        for wid, axis in ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1)):
+            total = 0.0
+            for i in O.interactions.withBody(wid):
+                if not i.isReal:
+                    continue
+                f = i.phys.normalForce + i.phys.shearForce + i.phys.normalViscous
+                # The force on body id2 is +f, on id1 it is -f.
+                total += f[axis] if i.id2 == wid else -f[axis]
+            forces[wid] = total
+        return forces
+
+    def wall_stress(self):
+        x0, x1, y0, y1 = self.box()
+        f = self.wall_forces()
+        width, height = x1 - x0, y1 - y0
+        sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * self.thickness)
+        syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * self.thickness)
+        return sxx, syy
+
+    def axial_strain(self):
+        if self.stage != "shear":
+            return 0.0
+        x0, x1, y0, y1 = self.box()
+        return (self.height0 - (y1 - y0)) / self.height0
+
+    # ------------------------------------------------------------ control
+    def set_lateral_forces(self, vertical_too):
+        x0, x1, y0, y1 = self.box()
+        fx = self.pressure * self.thickness * (y1 - y0)
+        O.forces.setPermF(WALL_LEFT, Vector3(fx, 0, 0))
+        O.forces.setPermF(WALL_RIGHT, Vector3(-fx, 0, 0))
+        if vertical_too:
+            fy = self.pressure * self.thickness * (x1 - x0)
+            O.forces.setPermF(WALL_BOTTOM, Vector3(0, fy, 0))
+            O.forces.setPermF(WALL_TOP, Vector3(0, -fy, 0))
+
+    def control(self):
+        self.set_lateral_forces(vertical_too=(self.stage == "compaction"))
+        if O.dt < self.dt_floor:
+            raise RuntimeError("time step %.3g s fell below the floor %.3g s" % (O.dt, self.dt_floor))
+        if self.stage == "compaction":
+            if O.iter % int(self.p["compaction"]["check_period"]) == 0:
+                self.check_compaction()
+        elif self.stage == "shear":
+            strain = self.axial_strain()
+            if O.iter % int(self.p["engine"]["history_period"]) == 0:
+                self.record_history(strain)
+            if strain >= self.next_export - 1e-12:
+                self.export_snapshot(strain)
+                self.next_export += float(self.p["loading"]["export_interval"])
+            if strain >= float(self.p["loading"]["axial_strain"]):
+                self.finished = True
+                O.pause()
+        self.maybe_progress()
+
+    def check_compaction(self):
+        comp = self.p["compaction"]
+        sxx, syy = self.wall_stress()
+        tol = float(comp["stress_tolerance"])
+        unbalanced = utils.unbalancedForce()
+        ok = (
+            abs(sxx - self.pressure) < tol * self.pressure
+            and abs(syy - self.pressure) < tol * self.pressure
+            and unbalanced < float(comp["unbalanced_force"])
+        )
+        self.compaction_state = {"sxx": sxx, "syy": syy, "unbalanced": unbalanced}
+        if ok:
+            self.compacted = True
+            O.pause()
+        elif O.iter >= int(comp["max_steps"]):
+            raise RuntimeError(
+                "compaction did not converge in %d steps (wall stresses %.4g, %.4g Pa for %.4g Pa; "
+                "unbalanced force %.3g); raise compaction.max_steps" % (O.iter, sxx, syy, self.pressure, unbalanced)
+            )
+
+    def maybe_progress(self, force=False):
+        now = time.time()
+        if not force and now - getattr(self, "_last_progress", 0.0) < 1.0:
+            return
+        self._last_progress = now
+        write_json_atomic(
+            "progress.json",
+            {
+                "stage": self.stage,
+                "step": O.iter,
+                "axial_strain": self.axial_strain(),
+                "target_strain": float(self.p["loading"]["axial_strain"]),
+                "elapsed_s": now - self.t_start,
+                "dt": O.dt,
+            },
+        )
+
+    def record_history(self, strain):
+        x0, x1, y0, y1 = self.box()
+        f = self.wall_forces()
+        self.history.append([O.iter, O.time, strain, x0, x1, y0, y1] + f)
+
+    # ------------------------------------------------------------ exports
+    def export_snapshot(self, strain):
+        rows = []
+        for i in O.interactions:
+            if not i.isReal:
+                continue
+            b1, b2 = O.bodies[i.id1], O.bodies[i.id2]
+            f = i.phys.normalForce + i.phys.normalViscous
+            ft = i.phys.shearForce
+            n = i.geom.normal
+            cp = i.geom.contactPoint
+            x1, x2 = b1.state.pos, b2.state.pos
+            r1 = b1.shape.radius if i.id1 >= 4 else 0.0
+            r2 = b2.shape.radius if i.id2 >= 4 else 0.0
+            rows.append(
+                (i.id1, i.id2, x1[0], x1[1], x2[0], x2[1], r1, r2, n[0], n[1],
+                 cp[0], cp[1], f[0], f[1], ft[0], ft[1], i.geom.penetrationDepth)
+            )
+        contacts = np.array(rows, dtype=float).reshape(-1, 17)
+        ids = self.grain_ids
+        bodies = np.array(
+            [(bid, O.bodies[int(bid)].state.pos[0], O.bodies[int(bid)].state.pos[1], O.bodies[int(bid)].shape.radius,
+              O.bodies[int(bid)].state.vel[0], O.bodies[int(bid)].state.vel[1], O.bodies[int(bid)].state.angVel[2])
+             for bid in ids],
+            dtype=float,
+        )
+        x0, x1, y0, y1 = self.box()
+        f = self.wall_forces()
+        walls = np.array([[x0, f[0]], [x1, f[1]], [y0, f[2]], [y1, f[3]]], dtype=float)
+        name = "snapshots/snap_%04d.npz" % self.snapshot_index
+        tmp = name + ".tmp.npz"
+        np.savez(
+            tmp,
+            contacts=contacts,
+            bodies=bodies,
+            walls=walls,
+            meta=np.array([self.snapshot_index, O.iter, O.time, strain, self.STAGES.index(self.stage)], dtype=float),
+        )
+        os.replace(tmp, name)
+        self.snapshot_index += 1
+
+    STAGES = ("placement", "compaction", "shear")
+
+    # ------------------------------------------------------------ stages
+    def compact(self):
+        self.stage = "compaction"
+        self.compacted = False
+        t0 = time.time()
+        self.set_lateral_forces(vertical_too=True)
+        O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
+        if not self.compacted:
+            raise RuntimeError("compaction stopped before converging")
+        self.compaction_steps = O.iter
+        self.timings["compaction_s"] = time.time() - t0
+        self.export_snapshot(0.0)
+        # Switch to the shearing friction for every contact, old and new.
+        mu = float(self.p["material"]["friction"])
+        O.materials[self.grain_mat].frictionAngle = math.atan(mu)
+        for i in O.interactions:
+            if i.isReal and i.id1 >= 4 and i.id2 >= 4:
+                i.phys.tangensOfFrictionAngle = mu
+
+    def shear(self):
+        self.stage = "shear"
+        self.finished = False
+        t0 = time.time()
+        x0, x1, y0, y1 = self.box()
+        self.height0 = y1 - y0
+        loading = self.p["loading"]
+        rho = float(self.p["sample"]["density"])
+        strain_rate = float(loading["inertial_number"]) / (self.d_mean * math.sqrt(rho / self.pressure))
+        velocity = strain_rate * self.height0
+        self.strain_rate = strain_rate
+        for wid, sign in ((WALL_BOTTOM, 1.0), (WALL_TOP, -1.0)):
+            w = O.bodies[wid]
+            O.forces.setPermF(wid, Vector3(0, 0, 0))
+            w.state.blockedDOFs = "xyzXYZ"
+            w.state.vel = Vector3(0, sign * 0.5 * velocity, 0)
+        self.next_export = float(loading["export_interval"])
+        self.shear_step0 = O.iter
+        O.run(10**12, True)
+        if not self.finished:
+            raise RuntimeError("shear stopped before reaching the target strain")
+        self.timings["shear_s"] = time.time() - t0
+        self.shear_steps = O.iter - self.shear_step0
+
+    def finish(self):
+        hist = np.array(self.history, dtype=float).reshape(-1, 11)
+        tmp = "history.tmp.npz"
+        np.savez(tmp, history=hist)
+        os.replace(tmp, "history.npz")
+        self.timings["total_s"] = time.time() - self.t_start
+        write_json_atomic(
+            "engine.json",
+            {
+                "yade_version": yade.config.version,
+                "precision": yade.config.highPrecisionName,
+                "precision_bits": yade.config.highPrecisionBits,
+                "compaction_steps": self.compaction_steps,
+                "shear_steps": self.shear_steps,
+                "strain_rate": self.strain_rate,
+                "kn": self.kn,
+                "wall_mass": self.wall_mass,
+                "dt_cap": self.dt_cap,
+                "dt_final": O.dt,
+                "timings": self.timings,
+                "threads": O.numThreads,
+                "n_snapshots": self.snapshot_index,
+            },
+        )
+        self.maybe_progress(force=True)
+
+
+SCENE = Biaxial(PARAMS)
+SCENE.build()
+SCENE.compact()
+SCENE.shear()
+SCENE.finish()
