@@ -1,0 +1,47 @@
+# granscalp: set-up, campaign, tests.  `make campaign` and `make test` each do all the set-up they need.
+SHELL := /bin/bash
+VENV ?= .venv
+PYTHON ?= python3
+BIN := $(VENV)/bin
+CONFIG ?= configs/demo.yaml
+OUT ?= runs/demo
+
+.PHONY: help engine install campaign test lint format bench clean
+
+help:  ## List the targets
+	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/'
+
+engine:  ## Install YADE from Debian's packages where it is missing
+	@if command -v yade >/dev/null 2>&1; then echo "engine: $$(command -v yade) present"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		echo "engine: installing YADE (apt-get install -y yade)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq yade >/dev/null; \
+	else echo "error: YADE is missing and this user cannot install it (needs root and apt-get): run 'sudo apt-get install -y yade', then retry" >&2; exit 1; fi
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+install: engine $(BIN)/.installed  ## YADE + virtual environment with the package and its test tools
+
+campaign: install  ## Run the demo campaign end to end (summary table and figures in runs/demo)
+	$(BIN)/granscalp sweep $(CONFIG) --out $(OUT)
+	$(BIN)/granscalp summary $(OUT)
+
+test: install  ## Run the test suite (real YADE on tiny scenes)
+	$(BIN)/pytest
+
+lint: install  ## ruff on the package, the tests and the engine scripts
+	$(BIN)/ruff check granscalp tests yade_scripts benchmarks
+	$(BIN)/ruff format --check granscalp tests benchmarks
+
+format: install
+	$(BIN)/ruff format granscalp tests benchmarks
+
+bench: install  ## Benchmarks: ratios measured side by side in one run
+	$(BIN)/python -m benchmarks.run
+
+clean:  ## Remove campaign outputs and caches (keeps the virtual environment)
+	rm -rf runs .pytest_cache .ruff_cache build *.egg-info

@@ -1,0 +1,34 @@
+"""Shared fixtures: one tiny real-YADE campaign, run once per test session."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from granscalp.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ROOT / "configs" / "tiny.yaml"
+
+
+def invoke(*args: str):
+    """Run the CLI in-process; return click's Result."""
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+@pytest.fixture(scope="session")
+def yade_available() -> None:
+    if shutil.which("yade") is None:
+        pytest.fail("YADE is not installed: `make test` installs it (apt-get install -y yade)")
+
+
+@pytest.fixture(scope="session")
+def tiny_campaign(tmp_path_factory, yade_available) -> Path:
+    """configs/tiny.yaml run through `granscalp sweep` (real YADE, 2 runs of 200 disks)."""
+    out = tmp_path_factory.mktemp("tiny") / "campaign"
+    result = invoke("sweep", str(TINY), "--out", str(out), "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    return out

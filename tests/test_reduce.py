@@ -1,0 +1,102 @@
+"""Stress reduction on a hand-built contact set whose stress is known analytically."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from granscalp import reduce, store
+
+
+def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
+    """n x n touching disks of diameter d in a box, horizontal contacts at fx, vertical at fy (N).
+
+    Exact answer: sigma_xx = fx / d, sigma_yy = fy / d, sigma_xy = 0 (t = 1 m), with
+    the walls (ids 0-3) carrying n fx and n fy.
+    """
+    r = d / 2
+    centres = {(i, j): (4 + i * n + j, (i + 0.5) * d, (j + 0.5) * d) for i in range(n) for j in range(n)}
+    rows = []
+
+    def add(id1, p1, r1, id2, p2, r2, normal, point, force):
+        f = np.asarray(normal) * force
+        rows.append([id1, id2, *p1, *p2, r1, r2, *normal, *point, *f, 0.0, 0.0, 1e-6])
+
+    for (i, j), (bid, x, y) in centres.items():
+        if i + 1 < n:
+            other, x2, y2 = centres[(i + 1, j)]
+            add(bid, (x, y), r, other, (x2, y2), r, (1.0, 0.0), (x + r, y), fx)
+        if j + 1 < n:
+            other, x2, y2 = centres[(i, j + 1)]
+            add(bid, (x, y), r, other, (x2, y2), r, (0.0, 1.0), (x, y + r), fy)
+        # Walls are body 1 of their contacts; the normal points from the wall into the grain.
+        if i == 0:
+            add(0, (0.0, y), 0.0, bid, (x, y), r, (1.0, 0.0), (0.0, y), fx)
+        if i == n - 1:
+            add(1, (n * d, y), 0.0, bid, (x, y), r, (-1.0, 0.0), (n * d, y), fx)
+        if j == 0:
+            add(2, (x, 0.0), 0.0, bid, (x, y), r, (0.0, 1.0), (x, 0.0), fy)
+        if j == n - 1:
+            add(3, (x, n * d), 0.0, bid, (x, y), r, (0.0, -1.0), (x, n * d), fy)
+    bodies = pd.DataFrame([[bid, x, y, r, 0, 0, 0] for bid, x, y in centres.values()], columns=store.BODY_COLUMNS)
+    walls = {"x_left": 0.0, "x_right": n * d, "y_bottom": 0.0, "y_top": n * d,
+             "f_left": -n * fx, "f_right": n * fx, "f_bottom": -n * fy, "f_top": n * fy}
+    return {"contacts": store.contacts_frame(np.array(rows)), "bodies": bodies, "walls": walls,
+            "strain": 0.1, "stage": "shear", "step": 0}
+
+
+def test_square_lattice_stress_is_exact():
+    snap = square_lattice(n=6, d=0.1, fx=500.0, fy=1500.0)
+    row = reduce.snapshot_row(snap)
+    assert row["sxx"] == pytest.approx(500.0 / 0.1)
+    assert row["syy"] == pytest.approx(1500.0 / 0.1)
+    assert row["sxy"] == pytest.approx(0.0, abs=1e-9)
+    assert row["p"] == pytest.approx(10000.0)
+    assert row["q"] == pytest.approx(5000.0)
+    assert row["qp"] == pytest.approx(0.5)
+    assert row["theta_sigma"] == pytest.approx(np.pi / 2)
+    # The independent boundary measure agrees exactly in this static state.
+    assert row["wall_p"] == pytest.approx(row["p"])
+    assert row["wall_qp"] == pytest.approx(row["qp"])
+    assert row["solid_fraction"] == pytest.approx(np.pi / 4)
+    # 2 n (n - 1) grain contacts over n^2 grains.
+    assert row["coordination"] == pytest.approx(2 * 2 * 6 * 5 / 36)
+
+
+def test_contact_table_signs():
+    c = square_lattice(n=3, d=0.1, fx=200.0, fy=300.0)["contacts"]
+    assert (c["fn"] > 0).all(), "compressive contacts have positive normal force"
+    np.testing.assert_allclose(c["ft"], 0.0)
+    grains = c[c["wall"] == 0]
+    np.testing.assert_allclose(np.hypot(grains["lx"], grains["ly"]), 0.1)
+    walls = c[c["wall"] == 1]
+    np.testing.assert_allclose(np.hypot(walls["lx"], walls["ly"]), 0.05)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.3, 1.0, 2.5])
+def test_rotating_forces_and_branches_rotates_the_principal_direction(angle):
+    rng = np.random.default_rng(3)
+    branch = rng.normal(size=(400, 2))
+    force = branch * np.where(np.abs(branch[:, 1:2]) > np.abs(branch[:, 0:1]), 3.0, 1.0)
+    s0 = reduce.stress_tensor(force, branch, area=2.0)
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    s1 = reduce.stress_tensor(force @ rot.T, branch @ rot.T, area=2.0)
+    np.testing.assert_allclose(s1, rot @ s0 @ rot.T, atol=1e-9)
+    a1, a2, t0 = reduce.principal(s0)
+    b1, b2, t1 = reduce.principal(s1)
+    assert (a1, a2) == pytest.approx((b1, b2))
+    assert np.cos(2 * (t1 - t0 - angle)) == pytest.approx(1.0)
+
+
+def test_steady_state_mean_and_standard_error():
+    strain = np.linspace(0, 0.3, 31)
+    qp = np.where(strain < 0.15, 0.5, 0.28) + np.where(np.arange(31) % 2 == 0, 0.01, -0.01)
+    table = pd.DataFrame({"strain": strain, "stage": "shear", "qp": qp, "wall_qp": qp, "solid_fraction": 0.8,
+                          "coordination": 3.5, "p": 1e4, "wall_p": 1e4, "wall_sxx": 1e4})
+    out = reduce.steady_state(table, 0.15)
+    window = qp[strain >= 0.15 - 1e-9]
+    assert out["n_steady"] == 16
+    assert out["qp_star"] == pytest.approx(window.mean())
+    assert out["qp_star_sem"] == pytest.approx(window.std(ddof=1) / 4.0)
+    assert out["qp_peak"] == pytest.approx(0.51)
