@@ -29,6 +29,7 @@ install: engine $(BIN)/.installed  ## YADE + virtual environment with the packag
 campaign: install  ## Run the demo campaign end to end (summary table and figures in runs/demo)
 	$(BIN)/granscalp sweep $(CONFIG) --out $(OUT)
 	$(BIN)/granscalp summary $(OUT)
+	$(BIN)/granscalp plot $(OUT)
 
 test: install  ## Run the test suite (real YADE on tiny scenes)
 	$(BIN)/pytest

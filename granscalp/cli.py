@@ -65,8 +65,15 @@ def sweep_cmd(config_path: str, overrides: tuple[str, ...], out: str | None, job
     runs = sweep.expand(cfg)
     folder = campaign.out_dir(cfg, out)
     if dry_run:
-        rows = [{"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"],
-                 "complete": campaign.is_complete(folder / r.run_id)} for r in runs]
+        rows = [
+            {
+                "run_id": r.run_id,
+                **r.swept,
+                "seed": r.params["sample"]["seed"],
+                "complete": campaign.is_complete(folder / r.run_id),
+            }
+            for r in runs
+        ]
         click.echo(f"{len(runs)} runs in {folder} (dry run: nothing written)")
         _emit(pd.DataFrame(rows), "table")
         return
@@ -76,8 +83,15 @@ def sweep_cmd(config_path: str, overrides: tuple[str, ...], out: str | None, job
     reporter = progress.make_reporter()
     reporter.started(len(todo), len(runs) - len(todo))
     try:
-        launcher.run_local(todo, folder, build, jobs or cfg.execution.jobs, reporter,
-                           timeout_s=cfg.execution.timeout_s, threads=cfg.engine.threads)
+        launcher.run_local(
+            todo,
+            folder,
+            build,
+            jobs or cfg.execution.jobs,
+            reporter,
+            timeout_s=cfg.execution.timeout_s,
+            threads=cfg.engine.threads,
+        )
     finally:
         reporter.close()
     table = summary.build(folder)
@@ -105,11 +119,17 @@ def status_cmd(folder: str, fmt: str) -> None:
         state = st.get("status", "pending")
         if state == "completed" and not campaign.is_complete(run_dir):
             state = "incomplete"  # flagged done, but its HDF5 product is missing or unreadable
-        rows.append({
-            "run_id": run["run_id"], "status": state, "stage": prog.get("stage", ""),
-            "axial_strain": prog.get("axial_strain", np.nan), "exit_code": st.get("exit_code"),
-            "reason": st.get("reason", ""), "wall_time_s": st.get("wall_time_s", np.nan),
-        })
+        rows.append(
+            {
+                "run_id": run["run_id"],
+                "status": state,
+                "stage": prog.get("stage", ""),
+                "axial_strain": prog.get("axial_strain", np.nan),
+                "exit_code": st.get("exit_code"),
+                "reason": st.get("reason", ""),
+                "wall_time_s": st.get("wall_time_s", np.nan),
+            }
+        )
     frame = pd.DataFrame(rows)
     _emit(frame, fmt)
     if fmt == "table":
@@ -163,8 +183,18 @@ def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
 @handle_errors
 def psd_cmd(size_span, shape_a, shape_b, n_particles, n_classes, d_max, seed, curve, fmt) -> None:
     """Sample a PSD (eqs. 1-3) and print the diameters (m), or the grading curves."""
-    raw = {"sample": {"size_span": size_span, "shape_a": shape_a, "shape_b": shape_b, "n_particles": n_particles,
-                      "n_classes": n_classes, "d_max": d_max, "seed": seed}, "sweep": {"grid": {"s": [size_span]}}}
+    raw = {
+        "sample": {
+            "size_span": size_span,
+            "shape_a": shape_a,
+            "shape_b": shape_b,
+            "n_particles": n_particles,
+            "n_classes": n_classes,
+            "d_max": d_max,
+            "seed": seed,
+        },
+        "sweep": {"grid": {"s": [size_span]}},
+    }
     sample = config.from_dict(raw).sample
     grading = psd.GradingCurve(sample.size_span, sample.shape_a, sample.shape_b, sample.d_max)
     d = psd.sample_diameters(grading, sample.n_particles, sample.n_classes, sample.seed)
@@ -173,9 +203,25 @@ def psd_cmd(size_span, shape_a, shape_b, n_particles, n_classes, d_max, seed, cu
         frame = pd.DataFrame({"d": ds, "h_sampled": hs, "h_theory": grading.h(ds)})
     else:
         frame = pd.DataFrame({"d": d})
-    click.echo(f"# d_min {grading.d_min:.5g} m, d_max {grading.d_max:.5g} m, "
-               f"fit max|h_sampled - h| = {psd.fit_error(grading, d):.4f}", err=True)
+    click.echo(
+        f"# d_min {grading.d_min:.5g} m, d_max {grading.d_max:.5g} m, "
+        f"fit max|h_sampled - h| = {psd.fit_error(grading, d):.4f}",
+        err=True,
+    )
     _emit(frame, fmt)
+
+
+@main.command("plot")
+@click.argument("folder", type=click.Path(exists=True, file_okay=False))
+@handle_errors
+def plot_cmd(folder: str) -> None:
+    """Write the campaign's figures (PNG and PDF) to FOLDER/figures."""
+    from . import plots
+
+    paths = plots.plot_campaign(Path(folder))
+    if not paths:
+        raise GranscalpError(f"plot: expected completed runs in {folder}, got none")
+    click.echo(f"{len(paths)} files in {Path(folder) / 'figures'}")
 
 
 if __name__ == "__main__":

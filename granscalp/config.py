@@ -179,7 +179,8 @@ class Execution:
 class Sweep:
     """Grid (cartesian product) over dotted parameter keys, and replicates."""
 
-    grid: dict = _f(dataclasses.MISSING, None, "key -> list of values")
+    grid: dict = _f(dataclasses.MISSING, None, "key -> list of values (cartesian product)")
+    zip: dict = _f(None, None, "key -> list of values, varied together (equal lengths), times the grid")
     replicates: int = _f(1, POSITIVE_INT, "seeds per grid point: seed, seed+1, ...")
 
 
@@ -227,9 +228,7 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=deep)
         if key in seen:
-            raise ConfigError(
-                f"{key}: expected each key once, got it twice (line {key_node.start_mark.line + 1})"
-            )
+            raise ConfigError(f"{key}: expected each key once, got it twice (line {key_node.start_mark.line + 1})")
         seen[key] = loader.construct_object(value_node, deep=deep)
     return seen
 
@@ -284,8 +283,8 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     except yaml.YAMLError as exc:
         raise ConfigError(f"--set {key}: expected a YAML value, got {raw!r} ({exc.__class__.__name__})") from None
     parts = key.strip().split(".")
-    if parts[:2] == ["sweep", "grid"] and len(parts) > 2:
-        parts = ["sweep", "grid", ".".join(parts[2:])]
+    if parts[0] == "sweep" and len(parts) > 3 and parts[1] in ("grid", "zip"):
+        parts = parts[:2] + [".".join(parts[2:])]
     return parts, value
 
 
@@ -351,43 +350,51 @@ def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Co
     campaign.setdefault("name", default_name)
     raw["campaign"] = campaign
     sections = {name: _build_section(cls, raw.get(name), name) for name, cls in SECTIONS.items()}
-    sections["sweep"] = dataclasses.replace(sections["sweep"], grid=_check_sweep(sections["sweep"].grid))
+    sweep = sections["sweep"]
+    grid = _check_sweep(sweep.grid, "grid")
+    zipped = _check_sweep(sweep.zip, "zip") if sweep.zip is not None else {}
+    lengths = {len(v) for v in zipped.values()}
+    if len(lengths) > 1:
+        raise ConfigError(f"sweep.zip: expected lists of equal length, got lengths {sorted(lengths)}")
+    for dotted in set(grid) & set(zipped):
+        raise ConfigError(f"sweep.zip.{dotted}: expected a parameter not in sweep.grid, got it in both")
+    sections["sweep"] = dataclasses.replace(sweep, grid=grid, zip=zipped)
     cfg = Config(**sections, source=source)
     _check_consistency(cfg)
     return cfg
 
 
-def resolve_key(key: str) -> str:
+def resolve_key(key: str, where: str = "grid") -> str:
     """Map a sweep key (alias or dotted path) to its dotted path, or raise."""
     dotted = ALIASES.get(key, key)
     section, _, name = dotted.partition(".")
     if section not in RUN_SECTIONS:
         options = list(ALIASES) + [f"{s}.{f.name}" for s, c in RUN_SECTIONS.items() for f in dataclasses.fields(c)]
-        raise ConfigError(f"sweep.grid.{key}: unknown parameter{_suggest(key, options)}")
+        raise ConfigError(f"sweep.{where}.{key}: unknown parameter{_suggest(key, options)}")
     names = [f.name for f in dataclasses.fields(RUN_SECTIONS[section])]
     if name not in names:
-        raise ConfigError(f"sweep.grid.{key}: unknown parameter{_suggest(name, names)}")
+        raise ConfigError(f"sweep.{where}.{key}: unknown parameter{_suggest(name, names)}")
     return dotted
 
 
-def _check_sweep(grid: Any) -> dict[str, list]:
-    """Validate ``sweep.grid``; return it keyed by dotted paths with checked values."""
+def _check_sweep(grid: Any, where: str) -> dict[str, list]:
+    """Validate ``sweep.<where>``; return it keyed by dotted paths with checked values."""
     if not isinstance(grid, dict) or not grid:
-        raise ConfigError(f"sweep.grid: expected a non-empty mapping of parameter -> list of values, got {grid!r}")
+        raise ConfigError(f"sweep.{where}: expected a non-empty mapping of parameter -> list of values, got {grid!r}")
     seen: dict[str, str] = {}
     normalized: dict[str, list] = {}
     for key, values in grid.items():
-        dotted = resolve_key(str(key))
+        dotted = resolve_key(str(key), where)
         if dotted in seen:
-            raise ConfigError(f"sweep.grid.{key}: expected each parameter once, got it also as '{seen[dotted]}'")
+            raise ConfigError(f"sweep.{where}.{key}: expected each parameter once, got it also as '{seen[dotted]}'")
         seen[dotted] = str(key)
         if not isinstance(values, list) or not values:
-            raise ConfigError(f"sweep.grid.{key}: expected a non-empty list of values, got {values!r}")
+            raise ConfigError(f"sweep.{where}.{key}: expected a non-empty list of values, got {values!r}")
         section, name = dotted.split(".")
         f = next(f for f in dataclasses.fields(RUN_SECTIONS[section]) if f.name == name)
-        checked = [f.metadata["check"](value, f"sweep.grid.{key}[{i}]") for i, value in enumerate(values)]
-        if len(set(map(repr, checked))) != len(checked):
-            raise ConfigError(f"sweep.grid.{key}: expected distinct values, got {values!r}")
+        checked = [f.metadata["check"](value, f"sweep.{where}.{key}[{i}]") for i, value in enumerate(values)]
+        if where == "grid" and len(set(map(repr, checked))) != len(checked):
+            raise ConfigError(f"sweep.{where}.{key}: expected distinct values, got {values!r}")
         normalized[dotted] = checked
     return normalized
 
@@ -395,7 +402,7 @@ def _check_sweep(grid: Any) -> dict[str, list]:
 def _check_consistency(cfg: Config) -> None:
     loading = cfg.loading
     strains = [loading.axial_strain]
-    grid = cfg.sweep.grid
+    grid = {**cfg.sweep.grid, **cfg.sweep.zip}
     strains = grid.get("loading.axial_strain", strains)
     starts = grid.get("loading.steady_state_start", [loading.steady_state_start])
     intervals = grid.get("loading.export_interval", [loading.export_interval])

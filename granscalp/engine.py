@@ -87,7 +87,12 @@ def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Pop
     log = open(run_dir / "engine.log", "wb")
     try:
         return subprocess.Popen(
-            command, cwd=run_dir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+            command,
+            cwd=run_dir,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
             start_new_session=True,
         )
     finally:

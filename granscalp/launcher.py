@@ -34,13 +34,26 @@ class _Active:
 
 def _fail(run_dir: Path, reason: str, exit_code: int | None, wall_time_s: float) -> dict:
     return campaign.write_status(
-        run_dir, status="failed", exit_code=exit_code, reason=reason, wall_time_s=wall_time_s,
-        log=str(run_dir / "engine.log"), log_tail=engine.log_tail(run_dir),
+        run_dir,
+        status="failed",
+        exit_code=exit_code,
+        reason=reason,
+        wall_time_s=wall_time_s,
+        log=str(run_dir / "engine.log"),
+        log_tail=engine.log_tail(run_dir),
     )
 
 
-def run_local(specs: list[RunSpec], out: Path, build: engine.Build, jobs: int, reporter: Reporter,
-              timeout_s: float | None = None, threads: int = 1, poll_s: float = 0.5) -> dict[str, dict]:
+def run_local(
+    specs: list[RunSpec],
+    out: Path,
+    build: engine.Build,
+    jobs: int,
+    reporter: Reporter,
+    timeout_s: float | None = None,
+    threads: int = 1,
+    poll_s: float = 0.5,
+) -> dict[str, dict]:
     """Run ``specs`` (already filtered to those needing a run) and return their final states."""
     queue = deque(specs)
     active: dict[str, _Active] = {}
@@ -72,13 +85,18 @@ def run_local(specs: list[RunSpec], out: Path, build: engine.Build, jobs: int, r
                 else:
                     try:
                         summary = campaign.finalize_run(job.run_dir, job.spec, build, elapsed)
-                        final[run_id] = campaign.write_status(job.run_dir, status="completed", exit_code=0,
-                                                              wall_time_s=elapsed, qp_star=summary["qp_star"])
+                        final[run_id] = campaign.write_status(
+                            job.run_dir,
+                            status="completed",
+                            exit_code=0,
+                            wall_time_s=elapsed,
+                            qp_star=summary["qp_star"],
+                        )
                     except (GranscalpError, OSError, ValueError, KeyError) as exc:
                         final[run_id] = _fail(job.run_dir, f"post-processing failed: {exc}", code, elapsed)
                 reporter.run_done(run_id, final[run_id])
     finally:
-        for run_id, job in active.items():
+        for job in active.values():
             engine.stop(job.process)
             campaign.write_status(job.run_dir, status="interrupted", reason="granscalp stopped")
     return final

@@ -32,8 +32,10 @@ class _Counts:
         return self.total - self.done - self.failed
 
     def line(self) -> str:
-        return (f"{self.done} done, {self.failed} failed, {self.remaining} remaining "
-                f"({self.skipped} already complete), ETA {_eta(self.t0, self.done + self.failed, self.remaining)}")
+        return (
+            f"{self.done} done, {self.failed} failed, {self.remaining} remaining "
+            f"({self.skipped} already complete), ETA {_eta(self.t0, self.done + self.failed, self.remaining)}"
+        )
 
 
 class PlainReporter(_Counts):
@@ -56,8 +58,10 @@ class PlainReporter(_Counts):
         now = time.time()
         if now - self._last.get(run_id, 0.0) >= self.period_s and progress:
             self._last[run_id] = now
-            self._print(f"  {run_id}: {progress.get('stage', '?')}, step {progress.get('step', 0)}, "
-                        f"axial strain {progress.get('axial_strain', 0.0):.4f}")
+            self._print(
+                f"  {run_id}: {progress.get('stage', '?')}, step {progress.get('step', 0)}, "
+                f"axial strain {progress.get('axial_strain', 0.0):.4f}"
+            )
 
     def run_done(self, run_id: str, status: dict) -> None:
         if status["status"] == "completed":
@@ -88,8 +92,12 @@ class LiveReporter(_Counts):
         for run_id, prog in self.running.items():
             target = prog.get("target_strain") or 1.0
             strain = prog.get("axial_strain", 0.0)
-            table.add_row(run_id, str(prog.get("stage", "starting")), str(prog.get("step", 0)),
-                          f"{strain:.4f} / {target:g} ({100 * strain / target:.0f} %)")
+            table.add_row(
+                run_id,
+                str(prog.get("stage", "starting")),
+                str(prog.get("step", 0)),
+                f"{strain:.4f} / {target:g} ({100 * strain / target:.0f} %)",
+            )
         return Group(self.line(), table)
 
     def run_update(self, run_id: str, progress: dict) -> None:

@@ -61,16 +61,30 @@ def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
     n_particles = len(bodies)
     p, q = 0.5 * (s1 + s2), 0.5 * (s1 - s2)
     return {
-        "strain": snap["strain"], "stage": snap["stage"], "step": snap["step"],
-        "sxx": sigma[0, 0], "syy": sigma[1, 1], "sxy": sigma[0, 1],
-        "s1": s1, "s2": s2, "theta_sigma": theta, "p": p, "q": q, "qp": q / p if p > 0 else np.nan,
-        "wall_sxx": wall_sxx, "wall_syy": wall_syy, "wall_p": wall_p, "wall_q": wall_q,
+        "strain": snap["strain"],
+        "stage": snap["stage"],
+        "step": snap["step"],
+        "sxx": sigma[0, 0],
+        "syy": sigma[1, 1],
+        "sxy": sigma[0, 1],
+        "s1": s1,
+        "s2": s2,
+        "theta_sigma": theta,
+        "p": p,
+        "q": q,
+        "qp": q / p if p > 0 else np.nan,
+        "wall_sxx": wall_sxx,
+        "wall_syy": wall_syy,
+        "wall_p": wall_p,
+        "wall_q": wall_q,
         "wall_qp": wall_q / wall_p if wall_p > 0 else np.nan,
         "solid_fraction": float(np.pi * np.sum(bodies["r"].to_numpy() ** 2) / area),
         "coordination": 2.0 * len(grains) / n_particles if n_particles else np.nan,
-        "n_contacts": len(grains), "n_particles": n_particles,
+        "n_contacts": len(grains),
+        "n_particles": n_particles,
         "max_overlap_ratio": float((c["overlap"] / (2.0 * np.maximum(c["r1"], c["r2"]))).max()) if len(c) else 0.0,
-        "width": width, "height": height,
+        "width": width,
+        "height": height,
     }
 
 
@@ -102,11 +116,19 @@ def steady_state(reduced: pd.DataFrame, start_strain: float) -> dict:
     """
     shear = reduced[reduced["stage"] == "shear"]
     window = shear[shear["strain"] >= start_strain - 1e-9]
-    out: dict = {"qp_peak": float(shear["qp"].max()) if len(shear) else float("nan"),
-                 "strain_at_peak": float(shear.loc[shear["qp"].idxmax(), "strain"]) if len(shear) else float("nan"),
-                 "n_steady": len(window)}
-    for col, name in (("qp", "qp_star"), ("wall_qp", "wall_qp_star"), ("solid_fraction", "solid_fraction"),
-                      ("coordination", "coordination"), ("p", "p_star"), ("wall_sxx", "lateral_stress")):
+    out: dict = {
+        "qp_peak": float(shear["qp"].max()) if len(shear) else float("nan"),
+        "strain_at_peak": float(shear.loc[shear["qp"].idxmax(), "strain"]) if len(shear) else float("nan"),
+        "n_steady": len(window),
+    }
+    for col, name in (
+        ("qp", "qp_star"),
+        ("wall_qp", "wall_qp_star"),
+        ("solid_fraction", "solid_fraction"),
+        ("coordination", "coordination"),
+        ("p", "p_star"),
+        ("wall_sxx", "lateral_stress"),
+    ):
         out[name], out[name + "_sem"] = mean_sem(window[col].to_numpy())
     compacted = reduced[reduced["stage"] == "compaction"]
     if len(compacted):

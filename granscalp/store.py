@@ -30,7 +30,24 @@ import pandas as pd
 
 N_WALLS = 4
 CONTACT_COLUMNS = [
-    "id1", "id2", "x1", "y1", "x2", "y2", "r1", "r2", "nx", "ny", "lx", "ly", "fx", "fy", "fn", "ft", "overlap", "wall",
+    "id1",
+    "id2",
+    "x1",
+    "y1",
+    "x2",
+    "y2",
+    "r1",
+    "r2",
+    "nx",
+    "ny",
+    "lx",
+    "ly",
+    "fx",
+    "fy",
+    "fn",
+    "ft",
+    "overlap",
+    "wall",
 ]
 BODY_COLUMNS = ["id", "x", "y", "r", "vx", "vy", "wz"]
 STAGES = ("placement", "compaction", "shear")
@@ -51,12 +68,24 @@ def contacts_frame(raw: np.ndarray) -> pd.DataFrame:
     tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
     branch = x2 - x1
     table = {
-        "id1": id1.astype(np.int64), "id2": id2.astype(np.int64),
-        "x1": x1[:, 0], "y1": x1[:, 1], "x2": x2[:, 0], "y2": x2[:, 1],
-        "r1": raw[:, 6], "r2": raw[:, 7], "nx": normal[:, 0], "ny": normal[:, 1],
-        "lx": branch[:, 0], "ly": branch[:, 1], "fx": force[:, 0], "fy": force[:, 1],
-        "fn": np.einsum("ij,ij->i", force, normal), "ft": np.einsum("ij,ij->i", force, tangent),
-        "overlap": raw[:, 16], "wall": (wall1 | wall2).astype(np.int64),
+        "id1": id1.astype(np.int64),
+        "id2": id2.astype(np.int64),
+        "x1": x1[:, 0],
+        "y1": x1[:, 1],
+        "x2": x2[:, 0],
+        "y2": x2[:, 1],
+        "r1": raw[:, 6],
+        "r2": raw[:, 7],
+        "nx": normal[:, 0],
+        "ny": normal[:, 1],
+        "lx": branch[:, 0],
+        "ly": branch[:, 1],
+        "fx": force[:, 0],
+        "fy": force[:, 1],
+        "fn": np.einsum("ij,ij->i", force, normal),
+        "ft": np.einsum("ij,ij->i", force, tangent),
+        "overlap": raw[:, 16],
+        "wall": (wall1 | wall2).astype(np.int64),
     }
     return pd.DataFrame(table, columns=CONTACT_COLUMNS)
 
@@ -76,11 +105,20 @@ def read_snapshot(path: Path) -> dict:
             "contacts": contacts_frame(z["contacts"]),
             "bodies": bodies_frame(z["bodies"]),
             "walls": {
-                "x_left": walls[0, 0], "x_right": walls[1, 0], "y_bottom": walls[2, 0], "y_top": walls[3, 0],
-                "f_left": walls[0, 1], "f_right": walls[1, 1], "f_bottom": walls[2, 1], "f_top": walls[3, 1],
+                "x_left": walls[0, 0],
+                "x_right": walls[1, 0],
+                "y_bottom": walls[2, 0],
+                "y_top": walls[3, 0],
+                "f_left": walls[0, 1],
+                "f_right": walls[1, 1],
+                "f_bottom": walls[2, 1],
+                "f_top": walls[3, 1],
             },
-            "index": int(meta[0]), "step": int(meta[1]), "time": float(meta[2]),
-            "strain": float(meta[3]), "stage": STAGES[int(meta[4])],
+            "index": int(meta[0]),
+            "step": int(meta[1]),
+            "time": float(meta[2]),
+            "strain": float(meta[3]),
+            "stage": STAGES[int(meta[4])],
         }
 
 
@@ -89,8 +127,19 @@ def read_snapshots(run_dir: Path) -> list[dict]:
     return [read_snapshot(p) for p in sorted((run_dir / "snapshots").glob("snap_*.npz"))]
 
 
-HISTORY_COLUMNS = ["step", "time", "strain", "x_left", "x_right", "y_bottom", "y_top",
-                   "f_left", "f_right", "f_bottom", "f_top"]
+HISTORY_COLUMNS = [
+    "step",
+    "time",
+    "strain",
+    "x_left",
+    "x_right",
+    "y_bottom",
+    "y_top",
+    "f_left",
+    "f_right",
+    "f_bottom",
+    "f_top",
+]
 
 
 def read_history(run_dir: Path) -> pd.DataFrame:
@@ -117,8 +166,7 @@ def _read_frame(dset: h5py.Dataset) -> pd.DataFrame:
     return frame
 
 
-def write_run(path: Path, attrs: dict, snapshots: list[dict], history: pd.DataFrame,
-              reduced: pd.DataFrame) -> None:
+def write_run(path: Path, attrs: dict, snapshots: list[dict], history: pd.DataFrame, reduced: pd.DataFrame) -> None:
     """Write a run's HDF5 under a temporary name, then rename it into place.
 
     ``attrs`` values that are not numbers or strings are stored as JSON text.
@@ -172,7 +220,10 @@ def read_snapshot_h5(path: Path, key: str) -> dict:
     with h5py.File(path, "r") as h5:
         g = h5["snapshots"][key]
         return {
-            "contacts": _read_frame(g["contacts"]), "bodies": _read_frame(g["bodies"]),
-            "walls": json.loads(g.attrs["walls"]), "strain": float(g.attrs["strain"]),
-            "stage": str(g.attrs["stage"]), "step": int(g.attrs["step"]),
+            "contacts": _read_frame(g["contacts"]),
+            "bodies": _read_frame(g["bodies"]),
+            "walls": json.loads(g.attrs["walls"]),
+            "strain": float(g.attrs["strain"]),
+            "stage": str(g.attrs["stage"]),
+            "step": int(g.attrs["step"]),
         }

@@ -10,9 +10,24 @@ import pandas as pd
 from . import campaign, store
 
 COLUMNS = [
-    "run_id", "s", "a", "b", "n_particles", "seed", "status", "qp_peak", "qp_star", "qp_star_sem",
-    "wall_qp_star", "stress_gap_max", "lateral_stress", "solid_fraction", "coordination",
-    "solid_fraction_compacted", "psd_fit_error", "wall_time_s",
+    "run_id",
+    "s",
+    "a",
+    "b",
+    "n_particles",
+    "seed",
+    "status",
+    "qp_peak",
+    "qp_star",
+    "qp_star_sem",
+    "wall_qp_star",
+    "stress_gap_max",
+    "lateral_stress",
+    "solid_fraction",
+    "coordination",
+    "solid_fraction_compacted",
+    "psd_fit_error",
+    "wall_time_s",
 ]
 
 
@@ -22,8 +37,13 @@ def _row(out: Path, run: dict) -> dict:
     run_dir = out / run["run_id"]
     status = campaign.read_status(run_dir)
     row = {
-        "run_id": run["run_id"], "s": sample["size_span"], "a": sample["shape_a"], "b": sample["shape_b"],
-        "n_particles": sample["n_particles"], "seed": sample["seed"], "status": status.get("status", "pending"),
+        "run_id": run["run_id"],
+        "s": sample["size_span"],
+        "a": sample["shape_a"],
+        "b": sample["shape_b"],
+        "n_particles": sample["n_particles"],
+        "seed": sample["seed"],
+        "status": status.get("status", "pending"),
     }
     for key, value in run["swept"].items():
         if not key.startswith("sample.") or key.split(".")[1] not in ("size_span", "shape_a", "shape_b"):

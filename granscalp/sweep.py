@@ -58,7 +58,7 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
 
 
 def expand(cfg: Config) -> list[RunSpec]:
-    """The cartesian product of ``sweep.grid`` times ``sweep.replicates`` seeds.
+    """The cartesian product of ``sweep.grid``, times the rows of ``sweep.zip``, times the replicates' seeds.
 
     Parameters
     ----------
@@ -71,10 +71,11 @@ def expand(cfg: Config) -> list[RunSpec]:
         In grid order (first key slowest), replicates innermost.
     """
     base = cfg.base_run()
-    keys = list(cfg.sweep.grid)
-    value_lists = list(cfg.sweep.grid.values())
+    keys = list(cfg.sweep.grid) + list(cfg.sweep.zip)
+    zipped = list(zip(*cfg.sweep.zip.values())) or [()]
     runs = []
-    for combo in itertools.product(*value_lists):
+    for grid_combo, zip_combo in itertools.product(itertools.product(*cfg.sweep.grid.values()), zipped):
+        combo = grid_combo + zip_combo
         for replicate in range(cfg.sweep.replicates):
             params = copy.deepcopy(base)
             swept = {}

@@ -63,7 +63,7 @@ def test_lateral_stress_holds_the_confining_pressure(tiny_campaign):
 def test_no_grain_leaves_the_box_and_values_are_finite(tiny_campaign):
     for run_dir in run_dirs(tiny_campaign):
         path = run_dir / "result.h5"
-        for key, strain, _stage in store.snapshot_strains(path):
+        for key, _strain, _stage in store.snapshot_strains(path):
             snap = store.read_snapshot_h5(path, key)
             b, w = snap["bodies"], snap["walls"]
             slack = 0.01 * b["r"].min()
@@ -109,8 +109,9 @@ def test_status_summary_and_contacts_commands(tiny_campaign):
     run_dir = run_dirs(tiny_campaign)[0]
     contacts = invoke("contacts", str(run_dir), "--strain", "0.02", "--format", "csv")
     assert contacts.exit_code == 0
-    frame = pd.read_csv(io.StringIO(contacts.output.split("\n", 1)[1] if contacts.output.startswith("#") else
-                                    contacts.output))
+    frame = pd.read_csv(
+        io.StringIO(contacts.output.split("\n", 1)[1] if contacts.output.startswith("#") else contacts.output)
+    )
     assert list(frame.columns) == store.CONTACT_COLUMNS
     assert len(frame) > 100
     # Compression positive; the viscous part may make a separating contact slightly negative.

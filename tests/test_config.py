@@ -36,26 +36,42 @@ def test_scientific_notation_without_exponent_sign_is_a_number(tmp_path):
 @pytest.mark.parametrize(
     ("text", "overrides", "fragments"),
     [
-        pytest.param(BASE + "sample:\n  size_span: 1.2\n", (), ["sample.size_span", "[0, 1)", "1.2"], id="s_out_of_range"),
+        pytest.param(
+            BASE + "sample:\n  size_span: 1.2\n", (), ["sample.size_span", "[0, 1)", "1.2"], id="s_out_of_range"
+        ),
         pytest.param(BASE + "sample:\n  shape_a: 0\n", (), ["sample.shape_a", "> 0", "got 0"], id="a_zero"),
         pytest.param(BASE + "sample:\n  shape_b: -1\n", (), ["sample.shape_b", "> 0", "-1"], id="b_negative"),
-        pytest.param(BASE + "sample:\n  n_particles: 10.5\n", (), ["sample.n_particles", "integer"], id="count_fraction"),
+        pytest.param(
+            BASE + "sample:\n  n_particles: 10.5\n", (), ["sample.n_particles", "integer"], id="count_fraction"
+        ),
         pytest.param(BASE + "sample:\n  n_particles: many\n", (), ["sample.n_particles", "'many'"], id="count_text"),
-        pytest.param(BASE + "loading:\n  confining_pressure: 0\n", (), ["loading.confining_pressure", "> 0"], id="p_zero"),
-        pytest.param(BASE + "sample:\n  sise_span: 0.3\n", (), ["sample.sise_span", "did you mean 'size_span'"], id="typo_key"),
+        pytest.param(
+            BASE + "loading:\n  confining_pressure: 0\n", (), ["loading.confining_pressure", "> 0"], id="p_zero"
+        ),
+        pytest.param(
+            BASE + "sample:\n  sise_span: 0.3\n", (), ["sample.sise_span", "did you mean 'size_span'"], id="typo_key"
+        ),
         pytest.param(BASE + "smaple:\n  seed: 1\n", (), ["smaple", "did you mean 'sample'"], id="typo_section"),
         pytest.param("sweep:\n  grid: {}\n", (), ["sweep.grid", "non-empty"], id="empty_sweep"),
         pytest.param("sample:\n  seed: 1\n", (), ["sweep.grid", "required"], id="no_sweep"),
         pytest.param("sweep:\n  grid:\n    s: []\n", (), ["sweep.grid.s", "non-empty list"], id="empty_values"),
         pytest.param("sweep:\n  grid:\n    s: [0.2, 1.5]\n", (), ["sweep.grid.s[1]", "[0, 1)", "1.5"], id="grid_value"),
         pytest.param("sweep:\n  grid:\n    q: [1]\n", (), ["sweep.grid.q", "unknown parameter"], id="grid_unknown"),
-        pytest.param("sweep:\n  grid:\n    sample.sise_span: [0.1]\n", (), ["did you mean 'size_span'"], id="grid_typo"),
-        pytest.param("sweep:\n  grid:\n    s: [0.2]\n    sample.size_span: [0.3]\n", (), ["also as 's'"], id="grid_twice"),
+        pytest.param(
+            "sweep:\n  grid:\n    sample.sise_span: [0.1]\n", (), ["did you mean 'size_span'"], id="grid_typo"
+        ),
+        pytest.param(
+            "sweep:\n  grid:\n    s: [0.2]\n    sample.size_span: [0.3]\n", (), ["also as 's'"], id="grid_twice"
+        ),
         pytest.param("sweep:\n  grid:\n    s: [0.2, 0.2]\n", (), ["distinct"], id="grid_repeated_value"),
-        pytest.param(BASE + "sample:\n  seed: 1\nsample:\n  seed: 2\n", (), ["sample", "twice", "line"], id="duplicated_key"),
+        pytest.param(
+            BASE + "sample:\n  seed: 1\nsample:\n  seed: 2\n", (), ["sample", "twice", "line"], id="duplicated_key"
+        ),
         pytest.param(BASE + "sample: [1, 2\n", (), ["valid YAML", "line"], id="yaml_syntax"),
         pytest.param("- 1\n- 2\n", (), ["mapping of sections"], id="not_a_mapping"),
-        pytest.param(BASE + "loading:\n  steady_state_start: 0.4\n", (), ["steady_state_start", "below"], id="window_after_end"),
+        pytest.param(
+            BASE + "loading:\n  steady_state_start: 0.4\n", (), ["steady_state_start", "below"], id="window_after_end"
+        ),
         pytest.param(BASE + "engine:\n  build: quad\n", (), ["engine.build", "double"], id="bad_build"),
         pytest.param(BASE + "material:\n  friction: true\n", (), ["material.friction", "True"], id="bool_for_number"),
         pytest.param(BASE, ("sample.n_particles",), ["--set", "dotted.key=value"], id="set_without_value"),
@@ -81,8 +97,10 @@ def test_missing_file():
 
 
 def test_overrides_apply_before_validation(tmp_path):
-    cfg = config.load(write(tmp_path, BASE), ["sample.n_particles=300", "loading.axial_strain=0.05",
-                                              "loading.steady_state_start=0.02"])
+    cfg = config.load(
+        write(tmp_path, BASE),
+        ["sample.n_particles=300", "loading.axial_strain=0.05", "loading.steady_state_start=0.02"],
+    )
     assert cfg.sample.n_particles == 300
     assert cfg.loading.axial_strain == 0.05
 

@@ -40,10 +40,24 @@ def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
         if j == n - 1:
             add(3, (x, n * d), 0.0, bid, (x, y), r, (0.0, -1.0), (x, n * d), fy)
     bodies = pd.DataFrame([[bid, x, y, r, 0, 0, 0] for bid, x, y in centres.values()], columns=store.BODY_COLUMNS)
-    walls = {"x_left": 0.0, "x_right": n * d, "y_bottom": 0.0, "y_top": n * d,
-             "f_left": -n * fx, "f_right": n * fx, "f_bottom": -n * fy, "f_top": n * fy}
-    return {"contacts": store.contacts_frame(np.array(rows)), "bodies": bodies, "walls": walls,
-            "strain": 0.1, "stage": "shear", "step": 0}
+    walls = {
+        "x_left": 0.0,
+        "x_right": n * d,
+        "y_bottom": 0.0,
+        "y_top": n * d,
+        "f_left": -n * fx,
+        "f_right": n * fx,
+        "f_bottom": -n * fy,
+        "f_top": n * fy,
+    }
+    return {
+        "contacts": store.contacts_frame(np.array(rows)),
+        "bodies": bodies,
+        "walls": walls,
+        "strain": 0.1,
+        "stage": "shear",
+        "step": 0,
+    }
 
 
 def test_square_lattice_stress_is_exact():
@@ -92,8 +106,19 @@ def test_rotating_forces_and_branches_rotates_the_principal_direction(angle):
 def test_steady_state_mean_and_standard_error():
     strain = np.linspace(0, 0.3, 31)
     qp = np.where(strain < 0.15, 0.5, 0.28) + np.where(np.arange(31) % 2 == 0, 0.01, -0.01)
-    table = pd.DataFrame({"strain": strain, "stage": "shear", "qp": qp, "wall_qp": qp, "solid_fraction": 0.8,
-                          "coordination": 3.5, "p": 1e4, "wall_p": 1e4, "wall_sxx": 1e4})
+    table = pd.DataFrame(
+        {
+            "strain": strain,
+            "stage": "shear",
+            "qp": qp,
+            "wall_qp": qp,
+            "solid_fraction": 0.8,
+            "coordination": 3.5,
+            "p": 1e4,
+            "wall_p": 1e4,
+            "wall_sxx": 1e4,
+        }
+    )
     out = reduce.steady_state(table, 0.15)
     window = qp[strain >= 0.15 - 1e-9]
     assert out["n_steady"] == 16

@@ -22,7 +22,11 @@ def test_grid_is_the_cartesian_product_times_replicates():
 def test_any_parameter_can_be_swept():
     runs = expand({"loading.inertial_number": [1e-3, 1e-2], "material.friction": [0.2, 0.4]})
     assert sorted((r.value("loading.inertial_number"), r.value("material.friction")) for r in runs) == [
-        (1e-3, 0.2), (1e-3, 0.4), (1e-2, 0.2), (1e-2, 0.4)]
+        (1e-3, 0.2),
+        (1e-3, 0.4),
+        (1e-2, 0.2),
+        (1e-2, 0.4),
+    ]
 
 
 def test_ids_are_deterministic_and_depend_on_every_parameter():
@@ -46,3 +50,18 @@ def test_base_values_are_untouched_by_expansion():
     cfg = config.from_dict({"sweep": {"grid": {"s": [0.2, 0.9]}}})
     sweep.expand(cfg)
     assert cfg.sample.size_span == 0.5
+
+
+def test_zip_varies_parameters_together_times_the_grid():
+    cfg = config.from_dict(
+        {"sweep": {"grid": {"s": [0.2, 0.9]}, "zip": {"b": [1, 5], "sample.n_particles": [100, 700]}}}
+    )
+    runs = sweep.expand(cfg)
+    assert len(runs) == 4
+    pairs = {(r.value("sample.shape_b"), r.value("sample.n_particles")) for r in runs}
+    assert pairs == {(1.0, 100), (5.0, 700)}
+
+
+def test_zip_lists_must_have_equal_lengths():
+    with pytest.raises(config.ConfigError, match="equal length"):
+        config.from_dict({"sweep": {"grid": {"s": [0.2]}, "zip": {"b": [1, 5], "sample.n_particles": [100]}}})

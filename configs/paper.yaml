@@ -1,0 +1,37 @@
+# The paper's grid (Estrada et al.): s in {0.2, ..., 0.9}, b in {1, ..., 5}, a = 1, mu = 0.4, mu_wall = 0.
+# Sample sizes as in the paper: 10,000 disks at b = 1 up to ~70,000 at b = 5 (the paper gives only the
+# two ends; the values between are interpolated linearly).  25 runs; meant for a cluster:
+# at ~2.5e6 particle-steps/s per core, one b = 5, s = 0.9 run is days of one core.
+campaign:
+  name: paper
+  out: runs/paper
+sample:
+  d_max: 0.15            # m
+  shape_a: 1.0
+  n_classes: 20
+  seed: 1
+  density: 2700.0        # kg/m^3
+  initial_solid_fraction: 0.5
+material:
+  friction: 0.4
+  wall_friction: 0.0
+  stiffness_level: 1.0e4 # kn / (p t): rigid-grain regime (overlap ~ 1e-4 d)
+  stiffness_ratio: 0.5
+  normal_damping: 0.7
+compaction:
+  friction: 0.0
+  max_steps: 50000000
+loading:
+  confining_pressure: 1.0e4  # Pa
+  inertial_number: 1.0e-3    # quasi-static
+  axial_strain: 0.3
+  export_interval: 0.01
+  steady_state_start: 0.15
+execution:
+  jobs: 2
+sweep:
+  grid:
+    s: [0.2, 0.4, 0.6, 0.8, 0.9]
+  zip:
+    b: [1, 2, 3, 4, 5]
+    sample.n_particles: [10000, 25000, 40000, 55000, 70000]

@@ -1,0 +1,167 @@
+"""Figures of a campaign (PNG and PDF in ``<out>/figures``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from . import campaign, psd, store  # noqa: E402
+
+
+def _save(fig, folder: Path, name: str) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        path = folder / f"{name}.{ext}"
+        tmp = path.with_name(f".{path.stem}.tmp.{ext}")
+        fig.savefig(tmp, dpi=150, bbox_inches="tight")
+        tmp.replace(path)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def _completed(out: Path) -> list[tuple[dict, Path]]:
+    doc = campaign.read_resolved(out)
+    return [
+        (run, out / run["run_id"] / campaign.RESULT_FILE)
+        for run in doc["runs"]
+        if campaign.is_complete(out / run["run_id"])
+    ]
+
+
+def _by_b(table: pd.DataFrame):
+    for b, group in table.groupby("b"):
+        yield b, group.sort_values("s")
+
+
+def grading_curves(out: Path, runs) -> list[Path]:
+    """Fig. 1: theoretical h(d) (lines) and the sampled curves (points) of every swept (s, b)."""
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    seen = set()
+    for run, path in runs:
+        sample = run["params"]["sample"]
+        key = (sample["size_span"], sample["shape_a"], sample["shape_b"])
+        if key in seen:
+            continue
+        seen.add(key)
+        curve = psd.GradingCurve(*key, sample["d_max"])
+        d = np.linspace(curve.d_min, curve.d_max, 200)
+        line = ax.plot(d / curve.d_max, curve.h(d), lw=1.2, label=f"s = {key[0]:g}, b = {key[2]:g}")[0]
+        diameters = 2 * store.read_snapshot_h5(path, "0000")["bodies"]["r"].to_numpy()
+        ds, hs = psd.sampled_curve(diameters)
+        step = max(1, len(ds) // 25)
+        ax.plot(ds[::step] / curve.d_max, hs[::step], "o", ms=3, color=line.get_color())
+    ax.set_xlabel(r"$d / d_{max}$")
+    ax.set_ylabel(r"$h(d)$: area fraction finer than $d$")
+    ax.set_title("Grading curves: theory (lines) and samples (points)")
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out / "figures", "fig1_grading_curves")
+
+
+def qp_vs_strain(out: Path, runs) -> list[Path]:
+    """q/p against axial strain for every run (contact stress; wall stress dashed)."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for run, path in runs:
+        reduced = store.read_table(path, "reduced")
+        shear = reduced[reduced["stage"] == "shear"]
+        s = run["params"]["sample"]
+        line = ax.plot(
+            shear["strain"],
+            shear["qp"],
+            lw=1.2,
+            label=f"s = {s['size_span']:g}, b = {s['shape_b']:g}, seed {s['seed']}",
+        )[0]
+        ax.plot(shear["strain"], shear["wall_qp"], "--", lw=0.6, color=line.get_color())
+    start = runs[0][0]["params"]["loading"]["steady_state_start"]
+    ax.axvspan(start, ax.get_xlim()[1], color="0.92", zorder=0, label="steady-state window")
+    ax.set_xlabel(r"axial strain $\varepsilon_{yy}$")
+    ax.set_ylabel(r"$q/p$")
+    ax.set_title("Shear strength against strain (solid: contacts, dashed: walls)")
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out / "figures", "qp_vs_strain")
+
+
+def _vs_s(out: Path, table: pd.DataFrame, columns: list[tuple[str, str]], name: str, title: str) -> list[Path]:
+    fig, axes = plt.subplots(1, len(columns), figsize=(5.5 * len(columns), 4.2), squeeze=False)
+    for ax, (col, label) in zip(axes[0], columns):
+        for b, group in _by_b(table):
+            sem = group.get(col + "_sem")
+            ax.errorbar(
+                group["s"], group[col], yerr=None if sem is None else sem, marker="o", capsize=3, label=f"b = {b:g}"
+            )
+        ax.set_xlabel("size span $s$")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, out / "figures", name)
+
+
+def strength_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
+    """Fig. 3: (q/p)* against s, one series per b, error bars the standard error."""
+    return _vs_s(out, table, [("qp_star", r"$(q/p)^*$")], "fig3_qp_star_vs_s", "Steady-state shear strength")
+
+
+def packing(out: Path, path: Path, key: str, name: str, title: str, forces: bool) -> list[Path]:
+    """A snapshot's disks (floating ones, with 0 or 1 contact, in white) or its normal-force network."""
+    snap = store.read_snapshot_h5(path, key)
+    bodies, c, w = snap["bodies"], snap["contacts"], snap["walls"]
+    grains = c[(c["wall"] == 0) & (c["fn"] > 0)]
+    counts = np.bincount(np.concatenate([grains["id1"], grains["id2"]]), minlength=int(bodies["id"].max()) + 1)
+    floating = counts[bodies["id"].to_numpy()] <= 1
+    fig, ax = plt.subplots(figsize=(6, 6))
+    colors = np.where(floating, "white", "0.55") if not forces else "0.92"
+    patches = [Circle((x, y), r) for x, y, r in bodies[["x", "y", "r"]].to_numpy()]
+    ax.add_collection(PatchCollection(patches, facecolors=colors, edgecolors="0.2", linewidths=0.3))
+    if forces:
+        segments = np.stack([grains[["x1", "y1"]].to_numpy(), grains[["x2", "y2"]].to_numpy()], axis=1)
+        widths = np.clip(0.8 * grains["fn"].to_numpy() / grains["fn"].mean(), 0.05, 4.0)
+        ax.add_collection(LineCollection(segments, linewidths=widths, colors="crimson"))
+    ax.plot(
+        [w["x_left"], w["x_right"], w["x_right"], w["x_left"], w["x_left"]],
+        [w["y_bottom"], w["y_bottom"], w["y_top"], w["y_top"], w["y_bottom"]],
+        "k-",
+        lw=1,
+    )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title + (f", {floating.mean():.0%} floating (white)" if not forces else ""))
+    return _save(fig, out / "figures", name)
+
+
+def plot_campaign(out: Path) -> list[Path]:
+    """Every figure of the campaign in ``out``; returns the files written."""
+    from . import summary
+
+    out = Path(out)
+    runs = _completed(out)
+    if not runs:
+        return []
+    table = summary.build(out)
+    table = table[table["status"] == "completed"]
+    paths = grading_curves(out, runs) + qp_vs_strain(out, runs) + strength_vs_s(out, table)
+    for run, path in runs:
+        s = run["params"]["sample"]
+        label = f"s = {s['size_span']:g}, b = {s['shape_b']:g}"
+        keys = store.snapshot_strains(path)
+        paths += packing(
+            out, path, keys[0][0], f"fig2_packing_{run['run_id']}", f"End of compaction, {label}", forces=False
+        )
+        paths += packing(
+            out,
+            path,
+            keys[-1][0],
+            f"fig4_forces_{run['run_id']}",
+            f"Normal forces at axial strain {keys[-1][1]:.2f}, {label}",
+            forces=True,
+        )
+    return paths
