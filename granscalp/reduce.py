@@ -134,8 +134,12 @@ def steady_state(reduced: pd.DataFrame, start_strain: float) -> dict:
     if len(compacted):
         out["solid_fraction_compacted"] = float(compacted["solid_fraction"].iloc[-1])
         out["coordination_compacted"] = float(compacted["coordination"].iloc[-1])
-    # Contact vs wall stress: worst relative gap on the mean stress over the shear.
+    # Contact vs wall stress.  Instantaneous: worst relative gap on p over the shear (inertia of
+    # the sample's weakly damped elastic modes shows here).  Steady: gaps of the window means.
     gap = np.abs(shear["p"] - shear["wall_p"]) / shear["wall_p"]
     out["stress_gap_max"] = float(gap.max()) if len(gap) else float("nan")
     out["stress_gap_mean"] = float(gap.mean()) if len(gap) else float("nan")
+    if len(window):
+        out["p_gap_steady"] = float(window["p"].mean() / window["wall_p"].mean() - 1.0)
+        out["q_gap_steady"] = float(window["q"].mean() / window["wall_q"].mean() - 1.0)
     return out

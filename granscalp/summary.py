@@ -21,6 +21,8 @@ COLUMNS = [
     "qp_star",
     "qp_star_sem",
     "wall_qp_star",
+    "p_gap_steady",
+    "q_gap_steady",
     "stress_gap_max",
     "lateral_stress",
     "solid_fraction",

@@ -125,3 +125,9 @@ def test_resolved_campaign_is_written_beside_the_results(tiny_campaign):
     for run in doc["runs"]:
         assert (tiny_campaign / run["run_id"] / "biaxial.py").is_file()
         assert run["params"]["material"]["friction"] == 0.4
+
+
+def test_steady_means_of_contact_and_wall_stress_agree(tiny_campaign):
+    table = pd.read_csv(tiny_campaign / "summary.csv")
+    assert (table["p_gap_steady"].abs() < 0.03).all()
+    assert (table["q_gap_steady"].abs() < 0.05).all()
