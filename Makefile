@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 CONFIG ?= configs/demo.yaml
 OUT ?= runs/demo
 
-.PHONY: help engine install campaign test lint format bench clean
+.PHONY: help engine slurm install campaign test lint format bench clean
 
 help:  ## List the targets
 	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/'
@@ -17,6 +17,13 @@ engine:  ## Install YADE from Debian's packages where it is missing
 		echo "engine: installing YADE (apt-get install -y yade)"; \
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq yade >/dev/null; \
 	else echo "error: YADE is missing and this user cannot install it (needs root and apt-get): run 'sudo apt-get install -y yade', then retry" >&2; exit 1; fi
+
+slurm:  ## Install Slurm and munge from Debian's packages where missing (the tests start their own cluster)
+	@if command -v slurmctld >/dev/null 2>&1 && command -v munged >/dev/null 2>&1; then echo "slurm: present"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		echo "slurm: installing slurm-wlm and munge (apt-get)"; \
+		(apt-get update -qq || true) && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq slurm-wlm munge >/dev/null; \
+	else echo "error: Slurm is missing and this user cannot install it (needs root and apt-get): run 'sudo apt-get install -y slurm-wlm munge', then retry" >&2; exit 1; fi
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +38,7 @@ campaign: install  ## Run the demo campaign end to end (summary table and figure
 	$(BIN)/granscalp summary $(OUT)
 	$(BIN)/granscalp plot $(OUT)
 
-test: install  ## Run the test suite (real YADE on tiny scenes)
+test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm)
 	$(BIN)/pytest
 
 lint: install  ## ruff on the package, the tests and the engine scripts

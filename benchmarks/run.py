@@ -21,6 +21,7 @@ BASE = {
     "campaign": {"name": "bench"},
     "sample": {"n_particles": 400, "size_span": 0.5, "seed": 3},
     "loading": {"axial_strain": 0.06, "export_interval": 0.005, "steady_state_start": 0.02},
+    "compaction": {"max_steps": 400000},
 }
 
 
@@ -33,7 +34,9 @@ def run_knob(name: str, key: str, values: list, reference) -> pd.DataFrame:
     rows = []
     for spec in runs:  # one at a time: each run has the machine to itself
         t0 = time.perf_counter()
-        final = launcher.run_local([spec], folder, build, 1, progress.PlainReporter(period_s=1e9))
+        reporter = progress.PlainReporter(period_s=1e9)
+        reporter.started(1, 0)
+        final = launcher.run_local([spec], folder, build, 1, reporter)
         wall = time.perf_counter() - t0
         status = final[spec.run_id]
         if status["status"] != "completed":
@@ -45,11 +48,17 @@ def run_knob(name: str, key: str, values: list, reference) -> pd.DataFrame:
         shear = reduced[reduced["stage"] == "shear"]
         gap = ((shear["p"] - shear["wall_p"]).abs() / shear["wall_p"]).mean()
         lateral = ((shear["wall_sxx"] / spec.params["loading"]["confining_pressure"]) - 1).abs().mean()
-        rows.append({
-            key: spec.swept[key], "status": "completed", "wall_time_s": wall,
-            "steps": attrs["engine"]["compaction_steps"] + attrs["engine"]["shear_steps"],
-            "qp_star": attrs["summary"]["qp_star"], "contact_vs_wall_gap": gap, "lateral_stress_error": lateral,
-        })
+        rows.append(
+            {
+                key: spec.swept[key],
+                "status": "completed",
+                "wall_time_s": wall,
+                "steps": attrs["engine"]["compaction_steps"] + attrs["engine"]["shear_steps"],
+                "qp_star": attrs["summary"]["qp_star"],
+                "contact_vs_wall_gap": gap,
+                "lateral_stress_error": lateral,
+            }
+        )
     table = pd.DataFrame(rows)
     ref = table.loc[table[key] == reference, "wall_time_s"].iloc[0]
     table["time_ratio"] = table["wall_time_s"] / ref

@@ -8,16 +8,14 @@ Layout::
         params.json            the engine's input (parameters, diameters)
         biaxial.py             the exact engine script that ran
         engine.log             the engine's output
-        status.json            state: pending, running, completed, failed
+        status.json            state (see ``state``)
         result.h5              tables and attributes (written last, atomically)
 """
 
 from __future__ import annotations
 
 import json
-import os
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,25 +24,13 @@ import yaml
 from . import __version__, engine, psd, reduce, store
 from .config import Config
 from .errors import CampaignError, EngineError
+from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, canonical_json
-
-STATUS_FILE = "status.json"
-RESULT_FILE = "result.h5"
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
     """The campaign's output folder: ``--out``, ``campaign.out`` or ``runs/<name>``."""
     return Path(override or cfg.campaign.out or f"runs/{cfg.campaign.name}")
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Build | None) -> None:
@@ -70,28 +56,12 @@ def read_resolved(out: Path) -> dict:
     return yaml.safe_load(path.read_text())
 
 
-def read_status(run_dir: Path) -> dict:
-    try:
-        return json.loads((run_dir / STATUS_FILE).read_text())
-    except (OSError, ValueError):
-        return {"status": "pending"}
-
-
-def write_status(run_dir: Path, **fields) -> dict:
-    run_dir.mkdir(parents=True, exist_ok=True)
-    status = {**fields, "updated": time.time()}
-    write_atomic(run_dir / STATUS_FILE, json.dumps(status, indent=1))
-    return status
-
-
-def is_complete(run_dir: Path) -> bool:
-    """A run is complete when its status says so *and* its HDF5 product opens with a summary."""
-    if read_status(run_dir).get("status") != "completed" or not (run_dir / RESULT_FILE).is_file():
-        return False
-    try:
-        return "summary" in store.read_attrs(run_dir / RESULT_FILE)
-    except OSError:
-        return False
+def spec_of(doc: dict, run_id: str) -> RunSpec:
+    """The RunSpec of ``run_id`` from a resolved campaign (``read_resolved``)."""
+    for run in doc["runs"]:
+        if run["run_id"] == run_id:
+            return RunSpec(run["run_id"], run["params"], run["swept"], run["replicate"])
+    raise CampaignError(f"run: expected a run id of this campaign, got {run_id!r}")
 
 
 def diameters_for(params: dict) -> np.ndarray:

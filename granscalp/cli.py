@@ -1,8 +1,14 @@
-"""The command line: the only module that prints and exits."""
+"""The command line: the only module that prints and exits.
+
+Every error a user can act on is one line on stderr, ``error: ...``, with exit
+code 2 (bad input, refused) or 1 (runs that did not complete); ``--debug``
+shows the traceback instead.
+"""
 
 from __future__ import annotations
 
 import functools
+import signal
 import sys
 from pathlib import Path
 
@@ -10,10 +16,27 @@ import click
 import numpy as np
 import pandas as pd
 
-from . import __version__, campaign, config, engine, psd, store, summary, sweep
-from .errors import GranscalpError
+from . import __version__, campaign, config, engine, psd, slurm, state, store, summary, sweep
+from .errors import ConfigError, GranscalpError
 
 FORMATS = click.Choice(["table", "csv", "json"])
+
+
+class OneLineErrors(click.Group):
+    """A click group whose usage errors are one line (``error: ...``), exit code 2."""
+
+    def main(self, *args, **kwargs):
+        kwargs["standalone_mode"] = False
+        try:
+            return super().main(*args, **kwargs)
+        except click.exceptions.Exit as exc:
+            sys.exit(exc.exit_code)
+        except click.Abort:
+            click.echo("error: aborted", err=True)
+            sys.exit(130)
+        except click.ClickException as exc:
+            click.echo(f"error: {exc.format_message()}", err=True)
+            sys.exit(2)
 
 
 def _emit(frame: pd.DataFrame, fmt: str) -> None:
@@ -22,7 +45,7 @@ def _emit(frame: pd.DataFrame, fmt: str) -> None:
     elif fmt == "json":
         click.echo(frame.to_json(orient="records", indent=1))
     else:
-        with pd.option_context("display.max_rows", None, "display.max_columns", None, "display.width", 200):
+        with pd.option_context("display.max_rows", None, "display.max_columns", None, "display.width", 250):
             click.echo(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 
 
@@ -43,7 +66,11 @@ def handle_errors(func):
     return wrapper
 
 
-@click.group()
+def _terminate_as_interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@click.group(cls=OneLineErrors)
 @click.version_option(__version__, prog_name="granscalp")
 @click.option("--debug", is_flag=True, help="Show full tracebacks.")
 def main(debug: bool) -> None:
@@ -55,53 +82,154 @@ def main(debug: bool) -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
 @click.option("--out", type=click.Path(file_okay=False), help="Output folder (default: campaign.out).")
 @click.option("--jobs", type=click.IntRange(min=1), help="Runs at a time (default: execution.jobs).")
-@click.option("--dry-run", is_flag=True, help="Validate and list the runs; run nothing, write nothing.")
+@click.option("--backend", type=click.Choice(["local", "slurm"]), help="Default: execution.backend.")
+@click.option("--retry-failed", is_flag=True, help="Start failed runs again (up to execution.max_attempts).")
+@click.option("--yes", is_flag=True, help="Confirm a sweep larger than execution.confirm_above runs.")
+@click.option("--dry-run", is_flag=True, help="Validate, list the runs (and the Slurm script); write nothing.")
 @handle_errors
-def sweep_cmd(config_path: str, overrides: tuple[str, ...], out: str | None, jobs: int | None, dry_run: bool) -> None:
-    """Expand CONFIG's sweep and run every run not yet complete."""
+def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry_run) -> None:
+    """Expand CONFIG's sweep and run every run not yet complete (re-running resumes)."""
     from . import launcher, progress
 
     cfg = config.load(config_path, overrides)
     runs = sweep.expand(cfg)
     folder = campaign.out_dir(cfg, out)
+    backend = backend or cfg.execution.backend
+    if len(runs) > cfg.execution.confirm_above and not (yes or dry_run):
+        raise ConfigError(
+            f"sweep: expected at most {cfg.execution.confirm_above} runs without --yes "
+            f"(execution.confirm_above), got {len(runs)}; add --yes to run them all"
+        )
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"--out: expected a folder, got a file {folder}")
+    by_id = {r.run_id: r for r in runs}
+    todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
     if dry_run:
         rows = [
             {
                 "run_id": r.run_id,
                 **r.swept,
                 "seed": r.params["sample"]["seed"],
-                "complete": campaign.is_complete(folder / r.run_id),
+                "action": "run" if r.run_id in todo_ids else f"skip ({skipped[r.run_id]})",
             }
             for r in runs
         ]
-        click.echo(f"{len(runs)} runs in {folder} (dry run: nothing written)")
+        click.echo(f"{len(runs)} runs in {folder}, {len(todo_ids)} to run (dry run: nothing written)")
         _emit(pd.DataFrame(rows), "table")
+        if backend == "slurm" and todo_ids:
+            resources = _resources(cfg)
+            tasks = folder / slurm.SLURM_DIR / "tasks-<stamp>.txt"
+            click.echo("\n# job script\n" + slurm.script(folder, tasks, len(todo_ids), resources))
+            command = slurm.submit_command(
+                folder / slurm.SLURM_DIR / "array-<stamp>.sh",
+                cfg.slurm.job_name or cfg.campaign.name,
+                folder / slurm.SLURM_DIR / "logs",
+            )
+            click.echo("# submit command\n" + " ".join(command))
         return
     build = engine.find_build(cfg.engine.build)
-    campaign.write_resolved(folder, cfg, runs, build)
-    todo = [r for r in runs if not campaign.is_complete(folder / r.run_id)]
-    reporter = progress.make_reporter()
-    reporter.started(len(todo), len(runs) - len(todo))
-    try:
-        launcher.run_local(
-            todo,
-            folder,
-            build,
-            jobs or cfg.execution.jobs,
-            reporter,
-            timeout_s=cfg.execution.timeout_s,
-            threads=cfg.engine.threads,
-        )
-    finally:
-        reporter.close()
-    table = summary.build(folder)
-    path = summary.write(folder, table)
-    _emit(table[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
+    folder.mkdir(parents=True, exist_ok=True)
+    with state.campaign_lock(folder):
+        campaign.write_resolved(folder, cfg, runs, build)
+        # Plan again under the lock: the folder's state is now ours alone.
+        todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
+        if backend == "slurm":
+            _submit_slurm(cfg, folder, todo_ids)
+            return
+        reporter = progress.make_reporter()
+        reporter.started(len(todo_ids), len(runs) - len(todo_ids))
+        previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+        try:
+            launcher.run_local(
+                [by_id[i] for i in todo_ids],
+                folder,
+                build,
+                jobs or cfg.execution.jobs,
+                reporter,
+                timeout_s=cfg.execution.timeout_s,
+                threads=cfg.engine.threads,
+            )
+        except KeyboardInterrupt:
+            reporter.close()
+            click.echo("error: interrupted; running runs were stopped; re-run the same command to resume", err=True)
+            sys.exit(130)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            reporter.close()
+        table = summary.build(folder)
+        path = summary.write(folder, table)
+    current = table[table["run_id"].isin(by_id)]
+    _emit(current[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
     click.echo(f"summary: {path}")
-    failed = int((table["status"] != "completed").sum())
-    if failed:
-        click.echo(f"error: {failed} of {len(table)} runs did not complete; see 'granscalp status {folder}'", err=True)
+    bad = current[current["status"] != "completed"]
+    if len(bad):
+        hint = " (failed runs restart only with --retry-failed)" if (bad["status"] == "failed").any() else ""
+        click.echo(
+            f"error: {len(bad)} of {len(current)} runs did not complete{hint}; see 'granscalp status {folder}'",
+            err=True,
+        )
         sys.exit(1)
+
+
+def _resources(cfg: config.Config) -> dict:
+    s = cfg.slurm
+    return {
+        "partition": s.partition,
+        "time": s.time,
+        "mem": s.mem,
+        "cpus_per_task": s.cpus_per_task,
+        "max_concurrent": s.max_concurrent,
+    }
+
+
+def _submit_slurm(cfg: config.Config, folder: Path, todo_ids: list[str]) -> None:
+    if not todo_ids:
+        click.echo(f"slurm: nothing to submit, every run of {folder} is complete or running")
+        return
+    script_path, command = slurm.write_submission(
+        folder, todo_ids, _resources(cfg), cfg.slurm.job_name or cfg.campaign.name
+    )
+    job_id = slurm.submit(folder, command, todo_ids, script_path)
+    click.echo(
+        f"slurm: submitted job array {job_id} ({len(todo_ids)} tasks, at most "
+        f"{cfg.slurm.max_concurrent} at once); follow with 'granscalp status {folder}', "
+        f"then 'granscalp collect {folder}'"
+    )
+
+
+def _status_rows(folder: Path) -> tuple[list[dict], dict]:
+    doc = campaign.read_resolved(folder)
+    ids = [run["run_id"] for run in doc["runs"]]
+    stale = state.stale_runs(folder, set(ids))
+    tasks = slurm.task_of(folder)
+    queue = slurm.scheduler_states(folder) if tasks else {}
+    rows, details = [], {}
+    for run_id in ids + stale:
+        run_dir = folder / run_id
+        st = state.read_status(run_dir)
+        current = "stale" if run_id in stale else state.effective_state(run_dir)
+        prog = engine.read_progress(run_dir) if current == "running" else {}
+        task = tasks.get(run_id, {})
+        row = {
+            "run_id": run_id,
+            "status": current,
+            "stage": prog.get("stage", ""),
+            "axial_strain": prog.get("axial_strain", np.nan),
+            "attempts": st.get("attempts", 0),
+            "exit_code": st.get("exit_code"),
+            "reason": st.get("reason", ""),
+            "wall_time_s": st.get("wall_time_s", np.nan),
+        }
+        if tasks:
+            row["slurm_task"] = task.get("task", "")
+            row["slurm_state"] = queue.get(task.get("task", ""), "")
+            row["slurm_log"] = task.get("log", "")
+            if current == "pending" and row["slurm_state"] in ("PENDING", "RUNNING", "CONFIGURING"):
+                row["status"] = "queued"
+        rows.append(row)
+        if current in ("failed", "unstable", "interrupted"):
+            details[run_id] = {**st, "slurm_log": task.get("log")}
+    return rows, details
 
 
 @main.command("status")
@@ -109,35 +237,19 @@ def sweep_cmd(config_path: str, overrides: tuple[str, ...], out: str | None, job
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
 def status_cmd(folder: str, fmt: str) -> None:
-    """State of every run of the campaign in FOLDER."""
-    doc = campaign.read_resolved(Path(folder))
-    rows = []
-    for run in doc["runs"]:
-        run_dir = Path(folder) / run["run_id"]
-        st = campaign.read_status(run_dir)
-        prog = engine.read_progress(run_dir) if st.get("status") == "running" else {}
-        state = st.get("status", "pending")
-        if state == "completed" and not campaign.is_complete(run_dir):
-            state = "incomplete"  # flagged done, but its HDF5 product is missing or unreadable
-        rows.append(
-            {
-                "run_id": run["run_id"],
-                "status": state,
-                "stage": prog.get("stage", ""),
-                "axial_strain": prog.get("axial_strain", np.nan),
-                "exit_code": st.get("exit_code"),
-                "reason": st.get("reason", ""),
-                "wall_time_s": st.get("wall_time_s", np.nan),
-            }
-        )
-    frame = pd.DataFrame(rows)
-    _emit(frame, fmt)
+    """State of every run of the campaign in FOLDER (merged with Slurm's, for submitted runs)."""
+    rows, details = _status_rows(Path(folder))
+    _emit(pd.DataFrame(rows), fmt)
     if fmt == "table":
-        for run, row in zip(doc["runs"], rows):
-            if row["status"] == "failed":
-                st = campaign.read_status(Path(folder) / run["run_id"])
-                click.echo(f"\n{run['run_id']}: {st.get('reason')}; log {st.get('log')}; last lines:")
-                click.echo(st.get("log_tail", ""))
+        counts = pd.Series([r["status"] for r in rows]).value_counts().to_dict()
+        click.echo("\n" + ", ".join(f"{v} {k}" for k, v in counts.items()))
+        for run_id, st in details.items():
+            click.echo(f"\n{run_id}: {st.get('status')}: {st.get('reason')} (exit code {st.get('exit_code')})")
+            click.echo(
+                f"  engine log: {st.get('log')}" + (f"; slurm log: {st['slurm_log']}" if st.get("slurm_log") else "")
+            )
+            for line in (st.get("log_tail") or "").splitlines():
+                click.echo(f"  | {line}")
 
 
 @main.command("summary")
@@ -151,6 +263,42 @@ def summary_cmd(folder: str, fmt: str) -> None:
     _emit(table, fmt)
 
 
+@main.command("collect")
+@click.argument("folder", type=click.Path(exists=True, file_okay=False))
+@click.option("--format", "fmt", type=FORMATS, default="table")
+@handle_errors
+def collect_cmd(folder: str, fmt: str) -> None:
+    """Build FOLDER/summary.csv from the runs' results (after a Slurm submission)."""
+    table = summary.build(Path(folder))
+    path = summary.write(Path(folder), table)
+    _emit(table, fmt)
+    current = table[table["status"] != "stale"]
+    done = int((current["status"] == "completed").sum())
+    click.echo(f"collect: {done} of {len(current)} runs completed; summary: {path}", err=True)
+    if done < len(current):
+        sys.exit(1)
+
+
+@main.command("run-one", hidden=True)
+@click.argument("folder", type=click.Path(exists=True, file_okay=False))
+@click.argument("run_id")
+@handle_errors
+def run_one_cmd(folder: str, run_id: str) -> None:
+    """Run one run of a resolved campaign in this process (what a Slurm task does)."""
+    from . import launcher
+
+    doc = campaign.read_resolved(Path(folder))
+    spec = campaign.spec_of(doc, run_id)
+    build = engine.find_build(doc["yade"]["build"])
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    final = launcher.run_one(
+        spec, Path(folder), build, doc["execution"]["timeout_s"], threads=spec.params["engine"]["threads"]
+    )
+    click.echo(f"{run_id}: {final['status']} {final.get('reason', '')}")
+    if final["status"] != "completed":
+        sys.exit(1)
+
+
 @main.command("contacts")
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
 @click.option("--strain", type=float, default=None, help="Axial strain of the snapshot (nearest); default last.")
@@ -158,14 +306,11 @@ def summary_cmd(folder: str, fmt: str) -> None:
 @handle_errors
 def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
     """The contact list of a run's snapshot nearest to --strain."""
-    path = Path(run_dir) / campaign.RESULT_FILE
-    if not path.is_file():
-        raise GranscalpError(f"contacts: expected {path} (a completed run), got no such file")
+    path = Path(run_dir) / state.RESULT_FILE
+    if not state.product_ok(Path(run_dir)):
+        raise GranscalpError(f"contacts: expected a completed run's {path}, got none (see 'granscalp status')")
     snaps = store.snapshot_strains(path)
-    if strain is None:
-        key, found, stage = snaps[-1]
-    else:
-        key, found, stage = min(snaps, key=lambda k: abs(k[1] - strain))
+    key, found, stage = snaps[-1] if strain is None else min(snaps, key=lambda k: abs(k[1] - strain))
     click.echo(f"# snapshot {key}: {stage}, axial strain {found:.4f}", err=True)
     _emit(store.read_snapshot_h5(path, key)["contacts"], fmt)
 

@@ -95,6 +95,21 @@ class Text:
         return value
 
 
+@dataclass(frozen=True)
+class Pattern:
+    """A string matching a regular expression (values later written into job scripts)."""
+
+    regex: str
+    optional: bool = False
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if value is None and self.optional:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (str, int)) or not re.fullmatch(self.regex, str(value)):
+            raise ConfigError(f"{key}: expected a value matching {self.regex}, got {value!r}")
+        return str(value)
+
+
 def _f(default: Any, check: Any, doc: str) -> Any:
     return field(default=default, metadata={"check": check, "doc": doc})
 
@@ -171,15 +186,30 @@ class Engine:
 class Execution:
     """Where and how many runs at a time."""
 
+    backend: str = _f("local", Choice(("local", "slurm")), "local processes or a Slurm job array")
     jobs: int = _f(1, POSITIVE_INT, "runs at a time on the local backend")
     timeout_s: float | None = _f(None, Number(lo=0.0, lo_open=True, optional=True), "per-run wall-time limit (s)")
+    max_attempts: int = _f(3, POSITIVE_INT, "starts of a run at most, counting --retry-failed retries")
+    confirm_above: int = _f(200, POSITIVE_INT, "a sweep of more runs needs --yes")
+
+
+@dataclass(frozen=True)
+class Slurm:
+    """Resources of the Slurm job array (one task per run)."""
+
+    partition: str | None = _f(None, Pattern(r"[A-Za-z0-9_.,-]+", optional=True), "partition (null: default)")
+    time: str = _f("24:00:00", Pattern(r"(\d+-)?\d+(:\d{1,2}){0,2}"), "wall-time limit per task")
+    mem: str = _f("2G", Pattern(r"\d+[KMGT]?"), "memory per task")
+    cpus_per_task: int = _f(1, POSITIVE_INT, "CPUs per task")
+    max_concurrent: int = _f(50, POSITIVE_INT, "array throttle: tasks running at once")
+    job_name: str | None = _f(None, Text(optional=True), "job name (default: the campaign name)")
 
 
 @dataclass(frozen=True)
 class Sweep:
     """Grid (cartesian product) over dotted parameter keys, and replicates."""
 
-    grid: dict = _f(dataclasses.MISSING, None, "key -> list of values (cartesian product)")
+    grid: dict = _f(None, None, "key -> list of values (cartesian product)")
     zip: dict = _f(None, None, "key -> list of values, varied together (equal lengths), times the grid")
     replicates: int = _f(1, POSITIVE_INT, "seeds per grid point: seed, seed+1, ...")
 
@@ -207,6 +237,7 @@ class Config:
     loading: Loading
     engine: Engine
     execution: Execution
+    slurm: Slurm
     sweep: Sweep
     source: str = ""
 
@@ -215,7 +246,7 @@ class Config:
         return {name: dataclasses.asdict(getattr(self, name)) for name in RUN_SECTIONS}
 
 
-SECTIONS = {**RUN_SECTIONS, "campaign": Campaign, "execution": Execution, "sweep": Sweep}
+SECTIONS = {**RUN_SECTIONS, "campaign": Campaign, "execution": Execution, "slurm": Slurm, "sweep": Sweep}
 
 
 # -------------------------------------------------------------------- loading
@@ -351,8 +382,13 @@ def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Co
     raw["campaign"] = campaign
     sections = {name: _build_section(cls, raw.get(name), name) for name, cls in SECTIONS.items()}
     sweep = sections["sweep"]
-    grid = _check_sweep(sweep.grid, "grid")
+    if sweep.grid is None and sweep.zip is None:
+        raise ConfigError(
+            "sweep.grid: expected a mapping of parameter -> list of values, got nothing (the key is "
+            "required, or sweep.zip)"
+        )
     zipped = _check_sweep(sweep.zip, "zip") if sweep.zip is not None else {}
+    grid = _check_sweep(sweep.grid, "grid") if sweep.grid or not zipped else {}
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         raise ConfigError(f"sweep.zip: expected lists of equal length, got lengths {sorted(lengths)}")

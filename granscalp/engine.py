@@ -80,7 +80,9 @@ def prepare(run_dir: Path, params: dict, diameters: list[float], build: Build) -
 
 def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Popen:
     """Start the engine process in ``run_dir``, output to ``engine.log``."""
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1")
+    env = dict(
+        os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1", GRANSCALP_PARENT_PID=str(os.getpid())
+    )
     env.pop("PYTHONPATH", None)
     env.pop("PYTHONHOME", None)
     env.pop("VIRTUAL_ENV", None)

@@ -1,7 +1,9 @@
-"""Local backend: run engine processes, ``jobs`` at a time, and finalize each one.
+"""Executing runs: the local backend (``jobs`` engine processes at a time) and a single run.
 
-The launcher only executes; expanding the sweep is ``sweep``'s job, showing
-progress is the reporter's (given by the CLI).
+The launcher only executes; expanding the sweep is ``sweep``'s job, choosing
+what to run is ``state.plan``'s, showing progress is the reporter's (given by
+the CLI).  While an engine runs, its run lock is held, so no other process
+(a second sweep, a Slurm task) can start the same run.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from . import campaign, engine
+from . import campaign, engine, state
 from .errors import GranscalpError
 from .sweep import RunSpec
 
@@ -25,23 +27,73 @@ class Reporter(Protocol):
 
 
 @dataclass
-class _Active:
+class Job:
+    """A started engine process and the lock on its run."""
+
     spec: RunSpec
     run_dir: Path
     process: object
+    lock: object
     t0: float = field(default_factory=time.time)
 
 
-def _fail(run_dir: Path, reason: str, exit_code: int | None, wall_time_s: float) -> dict:
-    return campaign.write_status(
-        run_dir,
-        status="failed",
-        exit_code=exit_code,
-        reason=reason,
-        wall_time_s=wall_time_s,
-        log=str(run_dir / "engine.log"),
-        log_tail=engine.log_tail(run_dir),
+def start_run(spec: RunSpec, out: Path, build: engine.Build, threads: int) -> Job | None:
+    """Lock, prepare and start one run; None if another process holds its lock."""
+    run_dir = Path(out) / spec.run_id
+    lock = state.run_lock(run_dir)
+    if lock is None:
+        return None
+    try:
+        command = campaign.prepare_run(run_dir, spec, build)
+        process = engine.start(run_dir, command, threads)
+    except BaseException:
+        lock.release()
+        raise
+    attempts = state.read_status(run_dir).get("attempts", 0) + 1
+    state.write_status(
+        run_dir, status="running", started=time.time(), command=command, pid=process.pid, attempts=attempts
     )
+    return Job(spec, run_dir, process, lock)
+
+
+def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float) -> dict:
+    return state.write_status(
+        job.run_dir,
+        status=status,
+        exit_code=code,
+        reason=reason,
+        wall_time_s=elapsed,
+        log=str(job.run_dir / "engine.log"),
+        log_tail=engine.log_tail(job.run_dir),
+    )
+
+
+def conclude(job: Job, code: int, build: engine.Build) -> dict:
+    """Turn a finished engine process into the run's final state (and its HDF5 when it succeeded)."""
+    elapsed = time.time() - job.t0
+    try:
+        if code < 0:
+            return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
+        if code != 0:
+            return _failed(job, "failed", f"engine exited with code {code}", code, elapsed)
+        try:
+            summary = campaign.finalize_run(job.run_dir, job.spec, build, elapsed)
+        except (GranscalpError, OSError, ValueError, KeyError) as exc:
+            return _failed(job, "failed", f"post-processing failed: {exc}", code, elapsed)
+        return state.write_status(
+            job.run_dir, status="completed", exit_code=0, wall_time_s=elapsed, qp_star=summary["qp_star"]
+        )
+    finally:
+        job.lock.release()
+
+
+def abandon(job: Job, reason: str) -> dict:
+    """Stop a job's engine and mark the run interrupted (it restarts on the next sweep)."""
+    engine.stop(job.process)
+    try:
+        return _failed(job, "interrupted", reason, job.process.poll(), time.time() - job.t0)
+    finally:
+        job.lock.release()
 
 
 def run_local(
@@ -54,49 +106,66 @@ def run_local(
     threads: int = 1,
     poll_s: float = 0.5,
 ) -> dict[str, dict]:
-    """Run ``specs`` (already filtered to those needing a run) and return their final states."""
+    """Run ``specs`` (already planned), ``jobs`` at a time; return their final states."""
     queue = deque(specs)
-    active: dict[str, _Active] = {}
+    active: dict[str, Job] = {}
     final: dict[str, dict] = {}
     try:
         while queue or active:
             while queue and len(active) < jobs:
                 spec = queue.popleft()
-                run_dir = out / spec.run_id
-                command = campaign.prepare_run(run_dir, spec, build)
-                campaign.write_status(run_dir, status="running", started=time.time(), command=command)
-                active[spec.run_id] = _Active(spec, run_dir, engine.start(run_dir, command, threads))
+                job = start_run(spec, out, build, threads)
+                if job is None:
+                    final[spec.run_id] = {"status": "running", "reason": "another process holds this run"}
+                    reporter.run_done(spec.run_id, final[spec.run_id])
+                    continue
+                active[spec.run_id] = job
             time.sleep(poll_s)
             for run_id, job in list(active.items()):
                 code = job.process.poll()
-                elapsed = time.time() - job.t0
                 if code is None:
-                    if timeout_s is not None and elapsed > timeout_s:
+                    if timeout_s is not None and time.time() - job.t0 > timeout_s:
                         engine.stop(job.process)
-                        final[run_id] = _fail(job.run_dir, f"timeout after {timeout_s:g} s", None, elapsed)
+                        final[run_id] = _failed(
+                            job,
+                            "failed",
+                            f"timeout after {timeout_s:g} s (execution.timeout_s)",
+                            None,
+                            time.time() - job.t0,
+                        )
+                        job.lock.release()
                         del active[run_id]
                         reporter.run_done(run_id, final[run_id])
                     else:
                         reporter.run_update(run_id, engine.read_progress(job.run_dir))
                     continue
                 del active[run_id]
-                if code != 0:
-                    final[run_id] = _fail(job.run_dir, f"engine exited with code {code}", code, elapsed)
-                else:
-                    try:
-                        summary = campaign.finalize_run(job.run_dir, job.spec, build, elapsed)
-                        final[run_id] = campaign.write_status(
-                            job.run_dir,
-                            status="completed",
-                            exit_code=0,
-                            wall_time_s=elapsed,
-                            qp_star=summary["qp_star"],
-                        )
-                    except (GranscalpError, OSError, ValueError, KeyError) as exc:
-                        final[run_id] = _fail(job.run_dir, f"post-processing failed: {exc}", code, elapsed)
+                final[run_id] = conclude(job, code, build)
                 reporter.run_done(run_id, final[run_id])
     finally:
         for job in active.values():
-            engine.stop(job.process)
-            campaign.write_status(job.run_dir, status="interrupted", reason="granscalp stopped")
+            abandon(job, "granscalp stopped (interrupt or signal)")
     return final
+
+
+def run_one(spec: RunSpec, out: Path, build: engine.Build, timeout_s: float | None, threads: int = 1) -> dict:
+    """Run a single run to its end in this process (a Slurm task); return its final state."""
+    if state.effective_state(Path(out) / spec.run_id) == "completed":
+        return state.read_status(Path(out) / spec.run_id)
+    job = start_run(spec, out, build, threads)
+    if job is None:
+        return {"status": "running", "reason": "another process holds this run"}
+    try:
+        while job.process.poll() is None:
+            if timeout_s is not None and time.time() - job.t0 > timeout_s:
+                engine.stop(job.process)
+                status = _failed(
+                    job, "failed", f"timeout after {timeout_s:g} s (execution.timeout_s)", None, time.time() - job.t0
+                )
+                job.lock.release()
+                return status
+            time.sleep(0.5)
+    except BaseException:
+        abandon(job, "task stopped (signal)")
+        raise
+    return conclude(job, job.process.returncode, build)

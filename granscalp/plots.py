@@ -13,7 +13,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from . import campaign, psd, store  # noqa: E402
+from . import campaign, psd, state, store  # noqa: E402
 
 
 def _save(fig, folder: Path, name: str) -> list[Path]:
@@ -32,9 +32,7 @@ def _save(fig, folder: Path, name: str) -> list[Path]:
 def _completed(out: Path) -> list[tuple[dict, Path]]:
     doc = campaign.read_resolved(out)
     return [
-        (run, out / run["run_id"] / campaign.RESULT_FILE)
-        for run in doc["runs"]
-        if campaign.is_complete(out / run["run_id"])
+        (run, out / run["run_id"] / state.RESULT_FILE) for run in doc["runs"] if state.product_ok(out / run["run_id"])
     ]
 
 

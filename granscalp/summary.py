@@ -1,13 +1,18 @@
-"""The campaign table: one row per run, steady-state values beside its parameters and state."""
+"""The campaign table: one row per run, steady-state values beside its parameters and state.
+
+Rows are the current sweep's runs, then any stale run folders (points no
+longer in the sweep: kept, never deleted, shown with status ``stale``).
+"""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from . import campaign, store
+from . import campaign, state, store
 
 COLUMNS = [
     "run_id",
@@ -33,25 +38,23 @@ COLUMNS = [
 ]
 
 
-def _row(out: Path, run: dict) -> dict:
-    params = run["params"]
+def _row(run_dir: Path, params: dict, swept: dict, stale: bool) -> dict:
     sample = params["sample"]
-    run_dir = out / run["run_id"]
-    status = campaign.read_status(run_dir)
+    status = state.read_status(run_dir)
     row = {
-        "run_id": run["run_id"],
+        "run_id": run_dir.name,
         "s": sample["size_span"],
         "a": sample["shape_a"],
         "b": sample["shape_b"],
         "n_particles": sample["n_particles"],
         "seed": sample["seed"],
-        "status": status.get("status", "pending"),
+        "status": "stale" if stale else state.effective_state(run_dir),
     }
-    for key, value in run["swept"].items():
+    for key, value in swept.items():
         if not key.startswith("sample.") or key.split(".")[1] not in ("size_span", "shape_a", "shape_b"):
             row[key] = value
-    if campaign.is_complete(run_dir):
-        summary = store.read_attrs(run_dir / campaign.RESULT_FILE)["summary"]
+    if state.product_ok(run_dir):
+        summary = store.read_attrs(run_dir / state.RESULT_FILE)["summary"]
         row.update({k: summary.get(k, np.nan) for k in COLUMNS if k in summary})
     else:
         row["wall_time_s"] = status.get("wall_time_s", np.nan)
@@ -59,9 +62,13 @@ def _row(out: Path, run: dict) -> dict:
 
 
 def build(out: Path) -> pd.DataFrame:
-    """Summary table of the campaign in ``out`` (all runs of its resolved campaign)."""
+    """Summary table of the campaign in ``out``: its runs, then its stale run folders."""
+    out = Path(out)
     doc = campaign.read_resolved(out)
-    rows = [_row(Path(out), run) for run in doc["runs"]]
+    rows = [_row(out / run["run_id"], run["params"], run["swept"], stale=False) for run in doc["runs"]]
+    for run_id in state.stale_runs(out, {run["run_id"] for run in doc["runs"]}):
+        params = json.loads((out / run_id / "params.json").read_text())
+        rows.append(_row(out / run_id, params, {}, stale=True))
     frame = pd.DataFrame(rows)
     extra = [c for c in frame.columns if c not in COLUMNS]
     return frame.reindex(columns=COLUMNS + extra)
@@ -70,5 +77,5 @@ def build(out: Path) -> pd.DataFrame:
 def write(out: Path, frame: pd.DataFrame) -> Path:
     """Write ``summary.csv`` atomically and return its path."""
     path = Path(out) / "summary.csv"
-    campaign.write_atomic(path, frame.to_csv(index=False))
+    state.write_atomic(path, frame.to_csv(index=False))
     return path

@@ -116,6 +116,8 @@ def test_steady_state_mean_and_standard_error():
             "coordination": 3.5,
             "p": 1e4,
             "wall_p": 1e4,
+            "q": 2.8e3,
+            "wall_q": 2.8e3,
             "wall_sxx": 1e4,
         }
     )

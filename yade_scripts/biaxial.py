@@ -26,14 +26,30 @@ and renamed:
 - ``engine.json``: YADE version and precision, step counts, timings.
 """
 
+import ctypes
 import json
 import math
 import os
+import signal
 import sys
 import time
 
 import numpy as np
 
+
+def die_with_parent():
+    """Ask Linux to kill this process when the process that started it dies (no orphan engines)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+    parent = os.environ.get("GRANSCALP_PARENT_PID")
+    if parent and int(parent) != os.getppid():
+        sys.exit("engine: the process that started this run is gone; not running")
+
+
+die_with_parent()
 PARAMS = json.load(open(sys.argv[1]))
 sys.path.insert(1, PARAMS["engine"]["module_path"])
 
@@ -128,6 +144,7 @@ class Biaxial:
         self.d_mean = float(2.0 * self.radii.mean())
         self.rng = np.random.default_rng(int(sample["seed"]))
         self.stage = "placement"
+        self.failure = None
         self.snapshot_index = 0
         self.history = []
         self.timings = {}
@@ -266,6 +283,18 @@ class Biaxial:
             O.forces.setPermF(WALL_TOP, Vector3(0, -fy, 0))
 
     def control(self):
+        """Called by a PyRunner every ``control_period`` steps.
+
+        YADE swallows exceptions raised in a PyRunner, so a failure is recorded
+        and the run paused; the stage then raises it (exit code 1, message in the log).
+        """
+        try:
+            self._control()
+        except Exception as exc:  # noqa: BLE001 - any failure must stop the run with its message
+            self.failure = "%s: %s" % (type(exc).__name__, exc)
+            O.pause()
+
+    def _control(self):
         self.set_lateral_forces(vertical_too=(self.stage == "compaction"))
         if O.dt < self.dt_floor:
             raise RuntimeError("time step %.3g s fell below the floor %.3g s" % (O.dt, self.dt_floor))
@@ -369,6 +398,10 @@ class Biaxial:
 
     STAGES = ("placement", "compaction", "shear")
 
+    def raise_failure(self):
+        if self.failure:
+            raise RuntimeError("%s stage, step %d: %s" % (self.stage, O.iter, self.failure))
+
     # ------------------------------------------------------------ stages
     def compact(self):
         self.stage = "compaction"
@@ -376,7 +409,9 @@ class Biaxial:
         t0 = time.time()
         self.set_lateral_forces(vertical_too=True)
         O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
+        self.raise_failure()
         if not self.compacted:
+            self.check_compaction()  # raises with the wall stresses once max_steps is reached
             raise RuntimeError("compaction stopped before converging")
         self.compaction_steps = O.iter
         self.timings["compaction_s"] = time.time() - t0
@@ -407,6 +442,7 @@ class Biaxial:
         self.next_export = float(loading["export_interval"])
         self.shear_step0 = O.iter
         O.run(10**12, True)
+        self.raise_failure()
         if not self.finished:
             raise RuntimeError("shear stopped before reaching the target strain")
         self.timings["shear_s"] = time.time() - t0

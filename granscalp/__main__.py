@@ -1,0 +1,5 @@
+"""python -m granscalp."""
+
+from .cli import main
+
+main()
