@@ -12,10 +12,15 @@ sample:
   density: 2700.0        # kg/m^3
 material:
   friction: 0.4          # grain-grain, during shear
-  wall_friction: 0.0
   stiffness_level: 1.0e4 # kn / (p t)
   stiffness_ratio: 0.5   # kt / kn
-  normal_damping: 0.7    # fraction of critical
+effects:                 # the paper's scene: frictionless walls, a contact damper, nothing else
+  wall_friction: 0.0
+  contact_damping: 0.7   # normal viscous damper, fraction of critical
+  gravity: null
+  rolling_resistance: null
+  cohesion: null
+  global_damping: null
 compaction:
   friction: 0.0          # frictionless compaction: dense packing
 loading:

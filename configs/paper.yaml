@@ -14,10 +14,15 @@ sample:
   initial_solid_fraction: 0.5
 material:
   friction: 0.4
-  wall_friction: 0.0
   stiffness_level: 1.0e4 # kn / (p t): rigid-grain regime (overlap ~ 1e-4 d)
   stiffness_ratio: 0.5
-  normal_damping: 0.7
+effects:                 # the paper's scene: frictionless walls, a contact damper, nothing else
+  wall_friction: 0.0
+  contact_damping: 0.7   # normal viscous damper, fraction of critical
+  gravity: null
+  rolling_resistance: null
+  cohesion: null
+  global_damping: null
 compaction:
   friction: 0.0
   max_steps: 50000000

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__, engine, psd, reduce, store
+from . import __version__, engine, psd, reduce, scene, store
 from .config import Config
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
@@ -72,18 +72,38 @@ def diameters_for(params: dict) -> np.ndarray:
     return psd.sample_diameters(curve, n, s["n_classes"], s["seed"])
 
 
+PACKINGS = "packings"
+
+
+def engine_input(out: Path, spec: RunSpec) -> dict:
+    """Everything the engine reads for ``spec``: parameters, diameters, scene and packing."""
+    diameters = diameters_for(spec.params)
+    key = scene.preparation_key(spec.params)
+    return {
+        **spec.params,
+        "diameters": [float(d) for d in diameters],
+        "scene": scene.assemble(spec.params, float(diameters.mean()) / 2.0),
+        "packing": {
+            "key": key,
+            "reuse": spec.params["compaction"]["reuse"],
+            "path": str((Path(out) / PACKINGS / f"{key}.yade.gz").resolve())
+            if spec.params["compaction"]["reuse"]
+            else str((Path(out) / spec.run_id / "packing.yade.gz").resolve()),
+        },
+    }
+
+
 def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
     """Sample the PSD and write the engine's inputs; return the engine command."""
     if run_dir.exists():
-        for stale in ("snapshots", "history.npz", "engine.json", "progress.json", RESULT_FILE):
+        for stale in ("snapshots", "history.npz", "engine.json", "progress.json", "packing.yade.gz", RESULT_FILE):
             path = run_dir / stale
             if path.is_dir():
                 for child in path.iterdir():
                     child.unlink()
             elif path.exists():
                 path.unlink()
-    diameters = diameters_for(spec.params)
-    return engine.prepare(run_dir, spec.params, [float(d) for d in diameters], build)
+    return engine.prepare(run_dir, engine_input(run_dir.parent, spec), build)
 
 
 def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s: float) -> dict:
@@ -91,7 +111,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     snapshots = store.read_snapshots(run_dir)
     if not snapshots:
         raise EngineError(f"run {spec.run_id}: expected snapshots in {run_dir / 'snapshots'}, got none")
-    history = store.read_history(run_dir)
+    tables = store.read_history(run_dir)
     engine_info = json.loads((run_dir / "engine.json").read_text())
     thickness = spec.params["sample"]["thickness"]
     reduced = reduce.reduce_snapshots(snapshots, thickness)
@@ -115,5 +135,5 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
         "params_hash": canonical_json(spec.params),
         "summary": summary,
     }
-    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, history, reduced)
+    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {**tables, "reduced": reduced})
     return summary

@@ -116,6 +116,7 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
         ]
         click.echo(f"{len(runs)} runs in {folder}, {len(todo_ids)} to run (dry run: nothing written)")
         _emit(pd.DataFrame(rows), "table")
+        click.echo("\n" + "\n".join(_scene_lines(runs)))
         if backend == "slurm" and todo_ids:
             resources = _resources(cfg)
             tasks = folder / slurm.SLURM_DIR / "tasks-<stamp>.txt"
@@ -230,6 +231,37 @@ def _status_rows(folder: Path) -> tuple[list[dict], dict]:
         if current in ("failed", "unstable", "interrupted"):
             details[run_id] = {**st, "slurm_log": task.get("log")}
     return rows, details
+
+
+def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
+    """Effects and engine list of each distinct scene among ``runs``."""
+    from . import scene
+
+    lines, seen = [], {}
+    for run in runs:
+        diameters = campaign.diameters_for(run.params)
+        described = scene.assemble(run.params, float(diameters.mean()) / 2.0)
+        text = "\n".join(scene.describe(described))
+        if text in seen:
+            seen[text].append(run.run_id)
+            continue
+        seen[text] = [run.run_id]
+        lines.append(
+            f"scene of {run.run_id}: effects: {', '.join(described['effects']) or 'none'}; "
+            f"exports: {', '.join(described['exports'])}; packing {scene.preparation_key(run.params)}"
+        )
+        lines += [f"  {line}" for line in scene.describe(described)]
+    return lines
+
+
+@main.command("scene")
+@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
+@handle_errors
+def scene_cmd(config_path: str, overrides: tuple[str, ...]) -> None:
+    """The effects and the YADE engine list each run of CONFIG would use (nothing is run)."""
+    cfg = config.load(config_path, overrides)
+    click.echo("\n".join(_scene_lines(sweep.expand(cfg))))
 
 
 @main.command("status")

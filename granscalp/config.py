@@ -110,6 +110,36 @@ class Pattern:
         return str(value)
 
 
+@dataclass(frozen=True)
+class Flag:
+    """true or false."""
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+
+
+@dataclass(frozen=True)
+class Subset:
+    """A list of distinct names from a fixed set, with some of them required."""
+
+    options: tuple[str, ...]
+    required: tuple[str, ...] = ()
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if isinstance(value, tuple):
+            value = list(value)
+        if not isinstance(value, list) or any(v not in self.options for v in value) or len(set(value)) != len(value):
+            raise ConfigError(f"{key}: expected a list of distinct names from {', '.join(self.options)}, got {value!r}")
+        missing = [r for r in self.required if r not in value]
+        if missing:
+            raise ConfigError(
+                f"{key}: expected {', '.join(missing)} in the list (the reduction needs it), got {value!r}"
+            )
+        return [v for v in self.options if v in value]
+
+
 def _f(default: Any, check: Any, doc: str) -> Any:
     return field(default=default, metadata={"check": check, "doc": doc})
 
@@ -142,10 +172,40 @@ class Material:
     """Contact law: linear elastic, Coulomb friction, normal viscous damper."""
 
     friction: float = _f(0.4, Number(lo=0.0), "grain-grain friction coefficient during shear")
-    wall_friction: float = _f(0.0, Number(lo=0.0), "grain-wall friction coefficient")
     stiffness_level: float = _f(1.0e4, POSITIVE, "kn / (p t), dimensionless")
     stiffness_ratio: float = _f(0.5, POSITIVE, "kt / kn")
-    normal_damping: float = _f(0.7, Number(lo=0.0, hi=1.0), "normal damping, fraction of critical")
+
+
+OPTIONAL_NUMBER = Number(lo=0.0, optional=True)
+EXPORTS = ("contacts", "bodies", "velocities", "history")
+
+
+@dataclass(frozen=True)
+class Effects:
+    """What the scene simulates; each effect costs only when present (null: absent, a number: present).
+
+    The defaults are the paper's scene: frictionless walls, a normal contact
+    damper, and nothing else.
+    """
+
+    wall_friction: float = _f(0.0, Number(lo=0.0), "grain-wall friction coefficient (0: frictionless walls)")
+    contact_damping: float | None = _f(
+        0.7, Number(lo=0.0, hi=1.0, optional=True), "normal viscous damper, fraction of critical; null: none"
+    )
+    global_damping: float | None = _f(
+        None,
+        Number(lo=0.0, hi=1.0, hi_open=True, optional=True),
+        "Cundall non-viscous damping of the grains (walls exempt); null: none",
+    )
+    gravity: float | None = _f(None, OPTIONAL_NUMBER, "gravity along -y (m/s^2); null: no gravity engine")
+    rolling_resistance: float | None = _f(None, OPTIONAL_NUMBER, "rolling friction etaRoll (CohFrict law); null: none")
+    cohesion: float | None = _f(None, OPTIONAL_NUMBER, "normal and shear cohesion (Pa, CohFrict law); null: none")
+    energy_tracking: bool = _f(False, Flag(), "track energies in YADE (O.trackEnergy)")
+    exports: list = _f(
+        ("contacts", "bodies", "history"),
+        Subset(EXPORTS, ("contacts", "bodies")),
+        "tables written: contacts, bodies, velocities (body velocities), history (walls)",
+    )
 
 
 @dataclass(frozen=True)
@@ -157,6 +217,8 @@ class Compaction:
     unbalanced_force: float = _f(0.01, POSITIVE, "YADE unbalanced force ratio at rest")
     max_steps: int = _f(2_000_000, POSITIVE_INT, "give up after this many steps")
     check_period: int = _f(500, POSITIVE_INT, "steps between convergence checks")
+    deposition_steps: int = _f(0, Number(lo=0, integer=True), "steps with fixed walls before compaction (0: none)")
+    reuse: bool = _f(True, Flag(), "share one compacted packing between runs of equal preparation")
 
 
 @dataclass(frozen=True)
@@ -223,7 +285,14 @@ class Campaign:
 
 
 #: The sections a single run is made of (resolved per run by the sweep).
-RUN_SECTIONS = {"sample": Sample, "material": Material, "compaction": Compaction, "loading": Loading, "engine": Engine}
+RUN_SECTIONS = {
+    "sample": Sample,
+    "material": Material,
+    "effects": Effects,
+    "compaction": Compaction,
+    "loading": Loading,
+    "engine": Engine,
+}
 
 
 @dataclass(frozen=True)
@@ -233,6 +302,7 @@ class Config:
     campaign: Campaign
     sample: Sample
     material: Material
+    effects: Effects
     compaction: Compaction
     loading: Loading
     engine: Engine
@@ -435,6 +505,18 @@ def _check_sweep(grid: Any, where: str) -> dict[str, list]:
     return normalized
 
 
+def _effect_rows(cfg: Config) -> list[dict]:
+    """Every combination of effect values the sweep can produce (for cross-key checks)."""
+    import itertools
+
+    base = dataclasses.asdict(cfg.effects)
+    swept = {k.split(".")[1]: v for k, v in {**cfg.sweep.grid, **cfg.sweep.zip}.items() if k.startswith("effects.")}
+    rows = []
+    for combo in itertools.product(*swept.values()):
+        rows.append({**base, **dict(zip(swept, combo))})
+    return rows or [base]
+
+
 def _check_consistency(cfg: Config) -> None:
     loading = cfg.loading
     strains = [loading.axial_strain]
@@ -447,6 +529,18 @@ def _check_consistency(cfg: Config) -> None:
             f"loading.steady_state_start: expected a value below loading.axial_strain ({min(strains):g}), "
             f"got {max(starts):g}"
         )
+    for run in _effect_rows(cfg):
+        laws_6d = run["rolling_resistance"] is not None or run["cohesion"] is not None
+        if laws_6d and run["contact_damping"] is not None:
+            raise ConfigError(
+                "effects.contact_damping: expected null with rolling_resistance or cohesion (YADE's CohFrict law has "
+                f"no viscous damper; use effects.global_damping), got {run['contact_damping']!r}"
+            )
+        if run["contact_damping"] in (None, 0.0) and not run["global_damping"]:
+            raise ConfigError(
+                "effects.global_damping: expected a damping > 0 when effects.contact_damping is null or 0 "
+                f"(else nothing dissipates and no packing comes to rest), got {run['global_damping']!r}"
+            )
     if max(intervals) > min(strains) / 2:
         raise ConfigError(
             f"loading.export_interval: expected at most half of loading.axial_strain ({min(strains) / 2:g}), "

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -60,22 +61,26 @@ def find_build(name: str = "double") -> Build:
     return Build(name, interpreter, match.group(1), version.group(1) if version else "unknown")
 
 
-def engine_params(params: dict, diameters: list[float], build: Build) -> dict:
-    """The data file the engine script reads: run parameters plus sizes and module path."""
-    data = json.loads(json.dumps(params))
-    data["engine"]["module_path"] = build.module_path
-    data["diameters"] = diameters
-    return data
+def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
+    """Write the script, its data and a ``run.sh`` into ``run_dir``; return the command that runs it.
 
-
-def prepare(run_dir: Path, params: dict, diameters: list[float], build: Build) -> list[str]:
-    """Write the script and its data into ``run_dir``; return the command that runs it."""
+    ``engine_input`` is everything the engine reads (parameters, diameters,
+    scene description, packing); the module path of ``build`` is added.
+    """
     run_dir.mkdir(parents=True, exist_ok=True)
+    data = json.loads(json.dumps(engine_input))
+    data["engine"]["module_path"] = build.module_path
     shutil.copyfile(SCRIPT_DIR / SCRIPT_NAME, run_dir / SCRIPT_NAME)
     tmp = run_dir / "params.json.tmp"
-    tmp.write_text(json.dumps(engine_params(params, diameters, build), indent=1))
+    tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(run_dir / "params.json")
-    return [build.interpreter, SCRIPT_NAME, "params.json"]
+    command = [build.interpreter, SCRIPT_NAME, "params.json"]
+    (run_dir / "run.sh").write_text(
+        "#!/bin/sh\n# Reproduces this run by hand (YADE as a module: no console, no server).\n"
+        f'cd "$(dirname "$0")" && OMP_NUM_THREADS=1 exec {shlex.join(command)}\n'
+    )
+    (run_dir / "run.sh").chmod(0o755)
+    return command
 
 
 def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Popen:

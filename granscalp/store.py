@@ -50,7 +50,7 @@ CONTACT_COLUMNS = [
     "wall",
 ]
 BODY_COLUMNS = ["id", "x", "y", "r", "vx", "vy", "wz"]
-STAGES = ("placement", "compaction", "shear")
+STAGES = ("placement", "compaction", "shear", "deposition")
 
 
 def contacts_frame(raw: np.ndarray) -> pd.DataFrame:
@@ -142,9 +142,14 @@ HISTORY_COLUMNS = [
 ]
 
 
-def read_history(run_dir: Path) -> pd.DataFrame:
+def read_history(run_dir: Path) -> dict[str, pd.DataFrame]:
+    """The run's wall history and, when the scene tracked energy, its energy table (J)."""
     with np.load(run_dir / "history.npz") as z:
-        return pd.DataFrame(z["history"].reshape(-1, len(HISTORY_COLUMNS)), columns=HISTORY_COLUMNS)
+        tables = {"history": pd.DataFrame(z["history"].reshape(-1, len(HISTORY_COLUMNS)), columns=HISTORY_COLUMNS)}
+        names = [str(n) for n in z["energy_names"]] if "energy_names" in z else []
+        if names:
+            tables["energy"] = pd.DataFrame(z["energy"].reshape(-1, len(names)), columns=names)
+    return tables
 
 
 def _write_frame(group: h5py.Group, name: str, frame: pd.DataFrame) -> None:
@@ -166,7 +171,7 @@ def _read_frame(dset: h5py.Dataset) -> pd.DataFrame:
     return frame
 
 
-def write_run(path: Path, attrs: dict, snapshots: list[dict], history: pd.DataFrame, reduced: pd.DataFrame) -> None:
+def write_run(path: Path, attrs: dict, snapshots: list[dict], tables: dict[str, pd.DataFrame]) -> None:
     """Write a run's HDF5 under a temporary name, then rename it into place.
 
     ``attrs`` values that are not numbers or strings are stored as JSON text.
@@ -183,8 +188,8 @@ def write_run(path: Path, attrs: dict, snapshots: list[dict], history: pd.DataFr
             g.attrs["walls"] = json.dumps({k: float(v) for k, v in snap["walls"].items()})
             _write_frame(g, "contacts", snap["contacts"])
             _write_frame(g, "bodies", snap["bodies"])
-        _write_frame(h5, "history", history)
-        _write_frame(h5, "reduced", reduced)
+        for name, frame in tables.items():
+            _write_frame(h5, name, frame)
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
@@ -204,7 +209,7 @@ def read_attrs(path: Path) -> dict:
 
 
 def read_table(path: Path, name: str) -> pd.DataFrame:
-    """A run-level table ('reduced' or 'history') from a run HDF5."""
+    """A run-level table ('reduced', 'history' or 'energy') from a run HDF5."""
     with h5py.File(path, "r") as h5:
         return _read_frame(h5[name])
 

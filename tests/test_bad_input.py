@@ -31,7 +31,25 @@ CASES = [
     ),
     pytest.param(OK + "loading:\n  inertial_number: 0\n", [], ["loading.inertial_number", "(0, 1]"], id="I_zero"),
     pytest.param(OK + "material:\n  friction: [0.4]\n", [], ["material.friction", "[0.4]"], id="friction_list"),
-    pytest.param(OK + "material:\n  normal_damping: 1.5\n", [], ["material.normal_damping", "[0, 1]"], id="damping"),
+    pytest.param(OK + "effects:\n  contact_damping: 1.5\n", [], ["effects.contact_damping", "[0, 1]"], id="damping"),
+    pytest.param(
+        OK + "effects:\n  rolling_resistance: 0.1\n",
+        [],
+        ["effects.contact_damping", "null with rolling"],
+        id="rolling_with_damper",
+    ),
+    pytest.param(
+        OK + "effects:\n  contact_damping: null\n",
+        [],
+        ["effects.global_damping", "nothing dissipates"],
+        id="no_dissipation",
+    ),
+    pytest.param(
+        OK + "effects:\n  exports: [bodies]\n", [], ["effects.exports", "contacts"], id="exports_without_contacts"
+    ),
+    pytest.param(
+        OK + "effects:\n  energy_tracking: 'yes'\n", [], ["effects.energy_tracking", "true or false"], id="flag_text"
+    ),
     pytest.param(
         OK + "sample:\n  sise_span: 0.3\n", [], ["sample.sise_span", "did you mean 'size_span'"], id="misspelt_key"
     ),

@@ -72,7 +72,8 @@ def test_no_grain_leaves_the_box_and_values_are_finite(tiny_campaign):
             assert (b["y"] - b["r"] >= w["y_bottom"] - slack).all()
             assert (b["y"] + b["r"] <= w["y_top"] + slack).all()
             assert np.isfinite(snap["contacts"].to_numpy(dtype=float)).all()
-            assert np.isfinite(b.to_numpy(dtype=float)).all()
+            assert np.isfinite(b[["x", "y", "r"]].to_numpy()).all()
+            assert b["vx"].isna().all(), "velocities are exported only when effects.exports asks"
             # Rigid-grain regime: overlaps are tiny at kn / (p t) = 1e4.
             assert (snap["contacts"]["overlap"] < 0.01 * 2 * b["r"].min()).all()
 

@@ -21,7 +21,10 @@ def write(tmp_path, text: str):
 def test_defaults_are_the_papers():
     cfg = config.from_dict({"sweep": {"grid": {"s": [0.2]}}})
     assert cfg.material.friction == 0.4
-    assert cfg.material.wall_friction == 0.0
+    assert cfg.effects.wall_friction == 0.0
+    assert cfg.effects.contact_damping == 0.7
+    assert cfg.effects.gravity is None
+    assert cfg.effects.global_damping is None
     assert cfg.sample.d_max == 0.15
     assert cfg.loading.axial_strain == 0.3
     assert cfg.loading.steady_state_start == 0.15

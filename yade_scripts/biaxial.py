@@ -30,6 +30,7 @@ import ctypes
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import time
@@ -53,29 +54,58 @@ die_with_parent()
 PARAMS = json.load(open(sys.argv[1]))
 sys.path.insert(1, PARAMS["engine"]["module_path"])
 
+import fcntl  # noqa: E402
+
 import yade  # noqa: E402
 import yade.config  # noqa: E402
+import yade.wrapper as W  # noqa: E402
 from yade import utils  # noqa: E402
 from yade.minieigenHP import Vector3  # noqa: E402
-from yade.wrapper import (  # noqa: E402
-    Bo1_Sphere_Aabb,
-    Bo1_Wall_Aabb,
-    ForceResetter,
-    FrictViscoMat,
-    GlobalStiffnessTimeStepper,
-    Ig2_Sphere_Sphere_ScGeom,
-    Ig2_Wall_Sphere_ScGeom,
-    InsertionSortCollider,
-    InteractionLoop,
-    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys,
-    Law2_ScGeom_FrictViscoPhys_CundallStrackVisco,
-    MatchMaker,
-    NewtonIntegrator,
-    PyRunner,
-)
+
+#: The only YADE classes a scene description may name (see granscalp.scene).
+ALLOWED = {
+    "ForceResetter", "InsertionSortCollider", "InteractionLoop", "GlobalStiffnessTimeStepper", "NewtonIntegrator",
+    "GravityEngine", "PyRunner", "Bo1_Sphere_Aabb", "Bo1_Wall_Aabb", "Ig2_Sphere_Sphere_ScGeom",
+    "Ig2_Sphere_Sphere_ScGeom6D", "Ig2_Wall_Sphere_ScGeom", "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
+    "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys", "Law2_ScGeom_FrictViscoPhys_CundallStrackVisco",
+    "Law2_ScGeom6D_CohFrictPhys_CohesionMoment", "Law2_ScGeom_FrictPhys_CundallStrack", "FrictViscoMat",
+    "CohFrictMat",
+}
+
+
+def value_of(v):
+    """Scene-description values: numbers, strings, booleans, or {"matchmaker": x} / {"vector3": [x, y, z]}."""
+    if isinstance(v, dict) and "matchmaker" in v:
+        return W.MatchMaker(algo="val", val=float(v["matchmaker"]))
+    if isinstance(v, dict) and "vector3" in v:
+        return Vector3(*[float(c) for c in v["vector3"]])
+    return v
+
+
+def instantiate(spec, **extra):
+    """One YADE object from its description (class from the allow-list, attributes as data)."""
+    name = spec["class"]
+    if name not in ALLOWED:
+        raise ValueError("scene: class %r is not in the allow-list" % name)
+    args = dict((k, value_of(v)) for k, v in spec.get("args", {}).items())
+    args.update(extra)
+    cls = getattr(W, name)
+    if name == "InsertionSortCollider":
+        return cls([instantiate(f) for f in spec["functors"]], **args)
+    if name == "InteractionLoop":
+        return cls([instantiate(f) for f in spec["geoms"]], [instantiate(f) for f in spec["physics"]],
+                   [instantiate(f) for f in spec["laws"]], **args)
+    return cls(**args)
+
 
 O = yade.Omega()
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
+
+
+def normal_force(phys):
+    """Normal force of a contact, its viscous part included when the law has one (N)."""
+    viscous = getattr(phys, "normalViscous", None)
+    return phys.normalForce + viscous if viscous is not None else phys.normalForce
 
 
 def write_json_atomic(path, data):
@@ -145,6 +175,11 @@ class Biaxial:
         self.rng = np.random.default_rng(int(sample["seed"]))
         self.stage = "placement"
         self.failure = None
+        self.prep_info = {}
+        self.energy = []
+        masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
+        self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
+        self.dt_floor = 1e-6 * self.dt_cap
         self.snapshot_index = 0
         self.history = []
         self.timings = {}
@@ -153,30 +188,16 @@ class Biaxial:
 
     # ----------------------------------------------------------------- scene
     def build(self):
-        sample, material = self.p["sample"], self.p["material"]
+        """Place the disks and create materials, walls and engines from the scene description."""
+        sample, scene = self.p["sample"], self.p["scene"]
         t0 = time.time()
         centres, box = place_disks(
             self.radii, float(sample["initial_solid_fraction"]), float(sample["aspect_ratio"]), self.rng
         )
         self.timings["placement_s"] = time.time() - t0
         density = float(sample["density"])
-        betan = float(material["normal_damping"])
-        self.grain_mat = O.materials.append(
-            FrictViscoMat(
-                density=density,
-                frictionAngle=math.atan(float(self.p["compaction"]["friction"])),
-                betan=betan,
-                label="grains",
-            )
-        )
-        wall_mat = O.materials.append(
-            FrictViscoMat(
-                density=density,
-                frictionAngle=math.atan(float(material["wall_friction"])),
-                betan=betan,
-                label="walls",
-            )
-        )
+        self.grain_mat = O.materials.append(instantiate(scene["materials"]["grains"], label="grains"))
+        wall_mat = O.materials.append(instantiate(scene["materials"]["walls"], label="walls"))
         x0, x1, y0, y1 = box
         walls = [
             utils.wall(x0, axis=0, sense=1, material=wall_mat),
@@ -195,45 +216,42 @@ class Biaxial:
             b.state.inertia = Vector3(inertia, inertia, inertia)
             b.state.blockedDOFs = "zXY"
             bodies.append(b)
-        self.grain_ids = np.asarray(O.bodies.append(bodies))
+        O.bodies.append(bodies)
         masses = density * np.pi * self.radii**2 * self.thickness
         # A wall weighs as much as one layer of grains along it.
-        self.wall_mass = float(masses.sum() * self.d_mean / min(x1 - x0, y1 - y0))
-        for wid, dofs in ((WALL_LEFT, "yzXYZ"), (WALL_RIGHT, "yzXYZ"), (WALL_BOTTOM, "xzXYZ"), (WALL_TOP, "xzXYZ")):
+        wall_mass = float(masses.sum() * self.d_mean / min(x1 - x0, y1 - y0))
+        for wid in (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP):
             w = O.bodies[wid]
             w.dynamic = True
-            w.state.mass = self.wall_mass
+            w.state.mass = wall_mass
             w.state.inertia = Vector3(1.0, 1.0, 1.0)
-            w.state.blockedDOFs = dofs
-        m_min = float(masses.min())
-        engine = self.p["engine"]
-        self.dt_cap = float(engine["timestep_cap"]) * math.sqrt(m_min / self.kn)
-        self.dt_floor = 1e-6 * self.dt_cap
-        O.engines = [
-            ForceResetter(),
-            InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=0.1 * float(self.radii.min())),
-            InteractionLoop(
-                [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
-                [
-                    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys(
-                        kn=MatchMaker(algo="val", val=self.kn),
-                        kRatio=MatchMaker(algo="val", val=float(material["stiffness_ratio"])),
-                    )
-                ],
-                [Law2_ScGeom_FrictViscoPhys_CundallStrackVisco()],
-            ),
-            GlobalStiffnessTimeStepper(
-                timestepSafetyCoefficient=float(engine["timestep_safety"]),
-                maxDt=self.dt_cap,
-                defaultDt=self.dt_cap,
-                timeStepUpdateInterval=50,
-                label="timestepper",
-            ),
-            NewtonIntegrator(damping=0.0, gravity=Vector3(0, 0, 0), label="newton"),
-            PyRunner(iterPeriod=int(engine["control_period"]), command="SCENE.control()", label="controller"),
-        ]
+            w.state.isDamped = False  # global damping, if any, acts on the grains only
+        self.fix_walls()
+        self.install_engines()
         O.dt = self.dt_cap
+
+    def install_engines(self):
+        """(Re)create the engine list from the scene description, with this run's time-step cap."""
+        engines = []
+        for spec in self.p["scene"]["engines"]:
+            extra = {}
+            if spec["class"] == "GlobalStiffnessTimeStepper":
+                extra = {"maxDt": self.dt_cap, "defaultDt": self.dt_cap}
+            elif spec["class"] == "InsertionSortCollider":
+                extra = {"verletDist": 0.1 * float(self.radii.min())}
+            engines.append(instantiate(spec, **extra))
+        O.engines = engines
         O.timingEnabled = False
+        O.trackEnergy = bool(self.p["scene"]["track_energy"])
+
+    def fix_walls(self):
+        for wid in (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP):
+            O.bodies[wid].state.blockedDOFs = "xyzXYZ"
+            O.bodies[wid].state.vel = Vector3(0, 0, 0)
+
+    def free_walls(self):
+        for wid, dofs in ((WALL_LEFT, "yzXYZ"), (WALL_RIGHT, "yzXYZ"), (WALL_BOTTOM, "xzXYZ"), (WALL_TOP, "xzXYZ")):
+            O.bodies[wid].state.blockedDOFs = dofs
 
     # ------------------------------------------------------------ measures
     def box(self):
@@ -251,7 +269,7 @@ class Biaxial:
             for i in O.interactions.withBody(wid):
                 if not i.isReal:
                     continue
-                f = i.phys.normalForce + i.phys.shearForce + i.phys.normalViscous
+                f = normal_force(i.phys) + i.phys.shearForce
                 # The force on body id2 is +f, on id1 it is -f.
                 total += f[axis] if i.id2 == wid else -f[axis]
             forces[wid] = total
@@ -304,7 +322,10 @@ class Biaxial:
         elif self.stage == "shear":
             strain = self.axial_strain()
             if O.iter % int(self.p["engine"]["history_period"]) == 0:
-                self.record_history(strain)
+                if "history" in self.p["scene"]["exports"]:
+                    self.record_history(strain)
+                if O.trackEnergy:
+                    self.energy.append(dict(O.energy.items(), step=O.iter, strain=strain))
             if strain >= self.next_export - 1e-12:
                 self.export_snapshot(strain)
                 self.next_export += float(self.p["loading"]["export_interval"])
@@ -362,7 +383,7 @@ class Biaxial:
             if not i.isReal:
                 continue
             b1, b2 = O.bodies[i.id1], O.bodies[i.id2]
-            f = i.phys.normalForce + i.phys.normalViscous
+            f = normal_force(i.phys)
             ft = i.phys.shearForce
             n = i.geom.normal
             cp = i.geom.contactPoint
@@ -374,13 +395,13 @@ class Biaxial:
                  cp[0], cp[1], f[0], f[1], ft[0], ft[1], i.geom.penetrationDepth)
             )
         contacts = np.array(rows, dtype=float).reshape(-1, 17)
-        ids = self.grain_ids
-        bodies = np.array(
-            [(bid, O.bodies[int(bid)].state.pos[0], O.bodies[int(bid)].state.pos[1], O.bodies[int(bid)].shape.radius,
-              O.bodies[int(bid)].state.vel[0], O.bodies[int(bid)].state.vel[1], O.bodies[int(bid)].state.angVel[2])
-             for bid in ids],
-            dtype=float,
-        )
+        velocities = "velocities" in self.p["scene"]["exports"]
+        rows = []
+        for bid in range(4, len(O.bodies)):
+            st = O.bodies[bid].state
+            v = (st.vel[0], st.vel[1], st.angVel[2]) if velocities else (float("nan"),) * 3
+            rows.append((bid, st.pos[0], st.pos[1], O.bodies[bid].shape.radius) + v)
+        bodies = np.array(rows, dtype=float)
         x0, x1, y0, y1 = self.box()
         f = self.wall_forces()
         walls = np.array([[x0, f[0]], [x1, f[1]], [y0, f[2]], [y1, f[3]]], dtype=float)
@@ -395,33 +416,90 @@ class Biaxial:
         )
         os.replace(tmp, name)
         self.snapshot_index += 1
+        return name
 
-    STAGES = ("placement", "compaction", "shear")
+    STAGES = ("placement", "compaction", "shear", "deposition")
 
     def raise_failure(self):
         if self.failure:
             raise RuntimeError("%s stage, step %d: %s" % (self.stage, O.iter, self.failure))
 
     # ------------------------------------------------------------ stages
+    def deposit(self):
+        """Optional deposition: walls fixed, grains free (under gravity when the scene has it)."""
+        steps = int(self.p["compaction"]["deposition_steps"])
+        if steps == 0:
+            return
+        self.stage = "deposition"
+        before = self.mean_grain_height()
+        O.run(steps, True)
+        self.raise_failure()
+        after = self.mean_grain_height()
+        self.prep_info["deposition"] = {"steps": steps, "mean_y_before": before, "mean_y_after": after}
+
+    def mean_grain_height(self):
+        return float(np.mean([O.bodies[i].state.pos[1] for i in range(4, len(O.bodies))]))
+
     def compact(self):
         self.stage = "compaction"
         self.compacted = False
         t0 = time.time()
+        self.free_walls()
         self.set_lateral_forces(vertical_too=True)
         O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
         self.raise_failure()
         if not self.compacted:
             self.check_compaction()  # raises with the wall stresses once max_steps is reached
             raise RuntimeError("compaction stopped before converging")
-        self.compaction_steps = O.iter
+        self.prep_info["compaction_steps"] = O.iter
         self.timings["compaction_s"] = time.time() - t0
-        self.export_snapshot(0.0)
+
+    def prepare(self):
+        """The compacted packing: loaded when a run of equal preparation made it, else made and saved.
+
+        Both paths continue from the saved file, so a reused packing gives the
+        same bits as a fresh one.  An flock serializes runs sharing a packing.
+        """
+        packing = self.p["packing"]
+        path = packing["path"]
+        stem = path[: -len(".yade.gz")]
+        if packing["reuse"]:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            lock = open(path + ".lock", "w")
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if packing["reuse"] and os.path.exists(path):
+                self.packing_source = "reused"
+                shutil.copyfile(stem + ".snap.npz", "snapshots/snap_0000.npz")
+                self.snapshot_index = 1
+            else:
+                self.packing_source = "made"
+                self.build()
+                self.deposit()
+                self.compact()
+                # The compacted state's snapshot belongs to the packing: exported once, copied to reusers.
+                snapshot = self.export_snapshot(0.0)
+                shutil.copyfile(snapshot, stem + ".snap.tmp.npz")
+                os.replace(stem + ".snap.tmp.npz", stem + ".snap.npz")
+                tmp = stem + ".tmp%d.yade.gz" % os.getpid()
+                O.save(tmp)
+                write_json_atomic(stem + ".json", self.prep_info)
+                os.replace(tmp, path)
+        finally:
+            if packing["reuse"]:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+                lock.close()
+        O.load(path)
+        self.prep_info = json.load(open(stem + ".json"))
+        self.grain_mat = 0
+        self.install_engines()
         # Switch to the shearing friction for every contact, old and new.
         mu = float(self.p["material"]["friction"])
+        mu_wall = float(self.p["effects"]["wall_friction"])
         O.materials[self.grain_mat].frictionAngle = math.atan(mu)
         for i in O.interactions:
-            if i.isReal and i.id1 >= 4 and i.id2 >= 4:
-                i.phys.tangensOfFrictionAngle = mu
+            if i.isReal:
+                i.phys.tangensOfFrictionAngle = mu if (i.id1 >= 4 and i.id2 >= 4) else min(mu, mu_wall)
 
     def shear(self):
         self.stage = "shear"
@@ -434,11 +512,13 @@ class Biaxial:
         strain_rate = float(loading["inertial_number"]) / (self.d_mean * math.sqrt(rho / self.pressure))
         velocity = strain_rate * self.height0
         self.strain_rate = strain_rate
+        self.free_walls()
         for wid, sign in ((WALL_BOTTOM, 1.0), (WALL_TOP, -1.0)):
             w = O.bodies[wid]
             O.forces.setPermF(wid, Vector3(0, 0, 0))
             w.state.blockedDOFs = "xyzXYZ"
             w.state.vel = Vector3(0, sign * 0.5 * velocity, 0)
+        self.set_lateral_forces(vertical_too=False)
         self.next_export = float(loading["export_interval"])
         self.shear_step0 = O.iter
         O.run(10**12, True)
@@ -451,7 +531,10 @@ class Biaxial:
     def finish(self):
         hist = np.array(self.history, dtype=float).reshape(-1, 11)
         tmp = "history.tmp.npz"
-        np.savez(tmp, history=hist)
+        energy_names = sorted(set(k for row in self.energy for k in row))
+        energy = np.array([[row.get(k, 0.0) for k in energy_names] for row in self.energy], dtype=float)
+        np.savez(tmp, history=hist, energy=energy.reshape(len(self.energy), len(energy_names)),
+                 energy_names=np.array(energy_names, dtype=str))
         os.replace(tmp, "history.npz")
         self.timings["total_s"] = time.time() - self.t_start
         write_json_atomic(
@@ -460,23 +543,25 @@ class Biaxial:
                 "yade_version": yade.config.version,
                 "precision": yade.config.highPrecisionName,
                 "precision_bits": yade.config.highPrecisionBits,
-                "compaction_steps": self.compaction_steps,
+                "packing": self.packing_source,
+                "packing_key": self.p["packing"]["key"],
+                "preparation": self.prep_info,
+                "compaction_steps": self.prep_info.get("compaction_steps", 0) if self.packing_source == "made" else 0,
                 "shear_steps": self.shear_steps,
                 "strain_rate": self.strain_rate,
                 "kn": self.kn,
-                "wall_mass": self.wall_mass,
                 "dt_cap": self.dt_cap,
                 "dt_final": O.dt,
                 "timings": self.timings,
                 "threads": O.numThreads,
                 "n_snapshots": self.snapshot_index,
+                "engines": [type(e).__name__ for e in O.engines],
             },
         )
         self.maybe_progress(force=True)
 
 
 SCENE = Biaxial(PARAMS)
-SCENE.build()
-SCENE.compact()
+SCENE.prepare()
 SCENE.shear()
 SCENE.finish()

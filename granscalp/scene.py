@@ -1,0 +1,183 @@
+"""Scenes assembled from declared effects, and the key of a run's preparation.
+
+:func:`assemble` turns a run's parameters into a scene description, plain
+data that ``yade_scripts/biaxial.py`` instantiates class by class (from an
+allow-list): the materials, the interaction functors and the engines that the
+declared effects need, and none for the effects absent.
+
+========================  ====================================================
+effect (``effects.*``)    what it adds
+========================  ====================================================
+(always)                  ForceResetter, InsertionSortCollider, InteractionLoop,
+                          GlobalStiffnessTimeStepper, NewtonIntegrator
+contact_damping           FrictViscoMat + FrictVisco law (normal dashpot)
+rolling_resistance,       CohFrictMat, ScGeom6D, CohFrict law with moments
+cohesion                  (grain-wall contacts keep the plain ScGeom law)
+global_damping            NewtonIntegrator damping (walls exempt)
+gravity                   GravityEngine
+energy_tracking           O.trackEnergy and energy columns in the history
+wall_friction             the walls' friction angle
+========================  ====================================================
+
+With the CohFrict law YADE derives stiffness from a Young's modulus and the
+radii (kn = E r for equal disks); the modulus is chosen to give the configured
+kn at the mean radius, so stiffness then grows with size.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+#: Parameters that only the shear stage reads: sweeping them reuses the packing.
+SHEAR_ONLY = {
+    "material": {"friction"},
+    "loading": {"inertial_number", "axial_strain", "export_interval", "steady_state_start"},
+    "effects": {"energy_tracking", "exports"},
+    "engine": {"history_period"},
+}
+
+
+def preparation_key(params: dict) -> str:
+    """Content address of a run's compacted packing: a hash of every parameter the preparation reads."""
+    prep = {
+        section: {k: v for k, v in values.items() if k not in SHEAR_ONLY.get(section, set())}
+        for section, values in params.items()
+        if section in ("sample", "material", "effects", "compaction", "loading", "engine")
+    }
+    prep["compaction"].pop("reuse", None)
+    return hashlib.sha256(json.dumps(prep, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
+
+
+def _cls(name: str, **args) -> dict:
+    return {"class": name, "args": args}
+
+
+def uses_6d_law(effects: dict) -> bool:
+    return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
+
+
+def materials(params: dict, mean_radius: float) -> dict:
+    """Grain and wall materials (friction given as the compaction friction; the shear sets its own)."""
+    effects, sample = params["effects"], params["sample"]
+    density = sample["density"]
+    grain_friction = math.atan(params["compaction"]["friction"])
+    wall_friction = math.atan(effects["wall_friction"])
+    if uses_6d_law(effects):
+        kn = params["material"]["stiffness_level"] * params["loading"]["confining_pressure"] * sample["thickness"]
+        young = kn / mean_radius
+        cohesion = effects["cohesion"]
+        common = {
+            "density": density,
+            "young": young,
+            "poisson": params["material"]["stiffness_ratio"],
+            "momentRotationLaw": effects["rolling_resistance"] is not None,
+            "etaRoll": effects["rolling_resistance"] if effects["rolling_resistance"] is not None else -1.0,
+            "isCohesive": cohesion is not None,
+            "normalCohesion": cohesion if cohesion is not None else -1.0,
+            "shearCohesion": cohesion if cohesion is not None else -1.0,
+        }
+        return {
+            "grains": _cls("CohFrictMat", frictionAngle=grain_friction, **common),
+            "walls": _cls("CohFrictMat", frictionAngle=wall_friction, **{**common, "isCohesive": False}),
+        }
+    betan = effects["contact_damping"] or 0.0
+    return {
+        "grains": _cls("FrictViscoMat", density=density, frictionAngle=grain_friction, betan=betan),
+        "walls": _cls("FrictViscoMat", density=density, frictionAngle=wall_friction, betan=betan),
+    }
+
+
+def engines(params: dict) -> list[dict]:
+    """The engine list, functors included, as data."""
+    effects, material = params["effects"], params["material"]
+    kn = material["stiffness_level"] * params["loading"]["confining_pressure"] * params["sample"]["thickness"]
+    if uses_6d_law(effects):
+        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom6D"), _cls("Ig2_Wall_Sphere_ScGeom")]
+        physics = [
+            _cls("Ip2_CohFrictMat_CohFrictMat_CohFrictPhys", setCohesionOnNewContacts=effects["cohesion"] is not None)
+        ]
+        laws = [
+            _cls(
+                "Law2_ScGeom6D_CohFrictPhys_CohesionMoment",
+                useIncrementalForm=True,
+                always_use_moment_law=effects["rolling_resistance"] is not None,
+            ),
+            _cls("Law2_ScGeom_FrictPhys_CundallStrack"),
+        ]
+    else:
+        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom"), _cls("Ig2_Wall_Sphere_ScGeom")]
+        physics = [
+            _cls(
+                "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
+                kn={"matchmaker": kn},
+                kRatio={"matchmaker": material["stiffness_ratio"]},
+            )
+        ]
+        laws = [_cls("Law2_ScGeom_FrictViscoPhys_CundallStrackVisco")]
+    if effects["energy_tracking"]:
+        for law in laws:
+            law["args"]["traceEnergy"] = True
+    engine = params["engine"]
+    listing = [
+        _cls("ForceResetter"),
+        {"class": "InsertionSortCollider", "args": {}, "functors": [_cls("Bo1_Sphere_Aabb"), _cls("Bo1_Wall_Aabb")]},
+        {"class": "InteractionLoop", "args": {}, "geoms": geoms, "physics": physics, "laws": laws},
+        _cls(
+            "GlobalStiffnessTimeStepper",
+            timestepSafetyCoefficient=engine["timestep_safety"],
+            timeStepUpdateInterval=50,
+            label="timestepper",
+        ),
+    ]
+    if effects["gravity"] is not None:
+        listing.append(_cls("GravityEngine", gravity={"vector3": [0.0, -effects["gravity"], 0.0]}, label="gravity"))
+    listing.append(
+        _cls(
+            "NewtonIntegrator",
+            damping=effects["global_damping"] or 0.0,
+            gravity={"vector3": [0.0, 0.0, 0.0]},
+            label="newton",
+        )
+    )
+    listing.append(_cls("PyRunner", iterPeriod=engine["control_period"], command="SCENE.control()", label="controller"))
+    return listing
+
+
+def assemble(params: dict, mean_radius: float) -> dict:
+    """The whole scene description for ``biaxial.py``."""
+    effects = params["effects"]
+    present = [
+        name
+        for name in ("contact_damping", "global_damping", "gravity", "rolling_resistance", "cohesion")
+        if effects[name] is not None
+    ]
+    if effects["wall_friction"] > 0:
+        present.append("wall_friction")
+    if effects["energy_tracking"]:
+        present.append("energy_tracking")
+    return {
+        "effects": present,
+        "materials": materials(params, mean_radius),
+        "engines": engines(params),
+        "track_energy": effects["energy_tracking"],
+        "exports": effects["exports"],
+    }
+
+
+def _text(spec: dict) -> str:
+    args = {k: v for k, v in spec.get("args", {}).items() if k not in ("label", "command")}
+    return spec["class"] + (" " + json.dumps(args, sort_keys=True) if args else "")
+
+
+def describe(scene: dict) -> list[str]:
+    """Materials, then one line per engine with its functors in brackets: what ``granscalp scene`` prints."""
+    lines = [f"material {name}: {_text(spec)}" for name, spec in scene["materials"].items()]
+    for engine in scene["engines"]:
+        text = _text(engine)
+        for group in ("functors", "geoms", "physics", "laws"):
+            if group in engine:
+                text += " [" + ", ".join(_text(f) for f in engine[group]) + "]"
+        lines.append(text)
+    return lines
