@@ -529,7 +529,13 @@ def _check_consistency(cfg: Config) -> None:
             f"loading.steady_state_start: expected a value below loading.axial_strain ({min(strains):g}), "
             f"got {max(starts):g}"
         )
+    frictions = {**cfg.sweep.grid, **cfg.sweep.zip}.get("compaction.friction", [cfg.compaction.friction])
     for run in _effect_rows(cfg):
+        if run["gravity"] and min(frictions) == 0.0:
+            raise ConfigError(
+                "compaction.friction: expected > 0 with effects.gravity (frictionless grains under gravity flow "
+                "against force-controlled walls and never come to rest), got 0"
+            )
         laws_6d = run["rolling_resistance"] is not None or run["cohesion"] is not None
         if laws_6d and run["contact_damping"] is not None:
             raise ConfigError(

@@ -132,7 +132,10 @@ def engines(params: dict) -> list[dict]:
         ),
     ]
     if effects["gravity"] is not None:
-        listing.append(_cls("GravityEngine", gravity={"vector3": [0.0, -effects["gravity"], 0.0]}, label="gravity"))
+        # mask 4: the grains only (they carry bit 4, the walls do not: walls have no weight).
+        listing.append(
+            _cls("GravityEngine", gravity={"vector3": [0.0, -effects["gravity"], 0.0]}, mask=4, label="gravity")
+        )
     listing.append(
         _cls(
             "NewtonIntegrator",

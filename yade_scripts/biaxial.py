@@ -176,6 +176,7 @@ class Biaxial:
         self.stage = "placement"
         self.failure = None
         self.prep_info = {}
+        self.gravity = any(e["class"] == "GravityEngine" for e in params["scene"]["engines"])
         self.energy = []
         masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
         self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
@@ -215,6 +216,7 @@ class Biaxial:
             inertia = 0.5 * mass * r * r
             b.state.inertia = Vector3(inertia, inertia, inertia)
             b.state.blockedDOFs = "zXY"
+            b.mask = 1 | 4  # bit 1: interacts with everything; bit 4: subject to gravity
             bodies.append(b)
         O.bodies.append(bodies)
         masses = density * np.pi * self.radii**2 * self.thickness
@@ -226,6 +228,7 @@ class Biaxial:
             w.state.mass = wall_mass
             w.state.inertia = Vector3(1.0, 1.0, 1.0)
             w.state.isDamped = False  # global damping, if any, acts on the grains only
+            w.mask = 1 | 2  # interacts with the grains, has no weight
         self.fix_walls()
         self.install_engines()
         O.dt = self.dt_cap
@@ -250,8 +253,9 @@ class Biaxial:
             O.bodies[wid].state.vel = Vector3(0, 0, 0)
 
     def free_walls(self):
+        """Free the walls to move along their normal; under gravity the bottom wall stays fixed (it is the floor)."""
         for wid, dofs in ((WALL_LEFT, "yzXYZ"), (WALL_RIGHT, "yzXYZ"), (WALL_BOTTOM, "xzXYZ"), (WALL_TOP, "xzXYZ")):
-            O.bodies[wid].state.blockedDOFs = dofs
+            O.bodies[wid].state.blockedDOFs = "xyzXYZ" if (wid == WALL_BOTTOM and self.gravity) else dofs
 
     # ------------------------------------------------------------ measures
     def box(self):
@@ -280,7 +284,11 @@ class Biaxial:
         f = self.wall_forces()
         width, height = x1 - x0, y1 - y0
         sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * self.thickness)
-        syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * self.thickness)
+        if self.gravity:
+            # Under gravity the bottom wall carries the weight too: the top wall alone measures p.
+            syy = f[WALL_TOP] / (width * self.thickness)
+        else:
+            syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * self.thickness)
         return sxx, syy
 
     def axial_strain(self):
