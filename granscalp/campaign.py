@@ -14,6 +14,7 @@ Layout::
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 from pathlib import Path
@@ -22,7 +23,7 @@ import numpy as np
 import yaml
 
 from . import __version__, engine, psd, reduce, scene, store
-from .config import Config
+from .config import Analysis, Config
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, canonical_json
@@ -42,6 +43,7 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
         "source": cfg.source,
         "campaign": {"name": cfg.campaign.name, "out": str(out)},
         "execution": {"jobs": cfg.execution.jobs, "timeout_s": cfg.execution.timeout_s},
+        "analysis": {"exclude_floating": cfg.analysis.exclude_floating, "n_bins": cfg.analysis.n_bins},
         "sweep": {"grid": cfg.sweep.grid, "replicates": cfg.sweep.replicates},
         "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],
     }
@@ -114,7 +116,10 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     tables = store.read_history(run_dir)
     engine_info = json.loads((run_dir / "engine.json").read_text())
     thickness = spec.params["sample"]["thickness"]
-    reduced = reduce.reduce_snapshots(snapshots, thickness)
+    resolved = run_dir.parent / "campaign.yaml"
+    analysis = yaml.safe_load(resolved.read_text()).get("analysis") if resolved.is_file() else None
+    analysis = analysis or dataclasses.asdict(Analysis())
+    reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     summary = reduce.steady_state(reduced, spec.params["loading"]["steady_state_start"])
     s = spec.params["sample"]
     curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
@@ -134,6 +139,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
         "host": platform.node(),
         "params_hash": canonical_json(spec.params),
         "summary": summary,
+        "analysis": analysis,
     }
     store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {**tables, "reduced": reduced})
     return summary

@@ -277,6 +277,14 @@ class Sweep:
 
 
 @dataclass(frozen=True)
+class Analysis:
+    """How snapshots are reduced (not part of a run's identity: changing it re-runs nothing)."""
+
+    exclude_floating: bool = _f(False, Flag(), "leave floating particles' contacts out of the fabric")
+    n_bins: int = _f(36, Number(lo=4, hi=720, integer=True), "angular bins on [0, pi) for the fits")
+
+
+@dataclass(frozen=True)
 class Campaign:
     """Name and output folder of the campaign."""
 
@@ -307,6 +315,7 @@ class Config:
     loading: Loading
     engine: Engine
     execution: Execution
+    analysis: Analysis
     slurm: Slurm
     sweep: Sweep
     source: str = ""
@@ -316,7 +325,14 @@ class Config:
         return {name: dataclasses.asdict(getattr(self, name)) for name in RUN_SECTIONS}
 
 
-SECTIONS = {**RUN_SECTIONS, "campaign": Campaign, "execution": Execution, "slurm": Slurm, "sweep": Sweep}
+SECTIONS = {
+    **RUN_SECTIONS,
+    "campaign": Campaign,
+    "execution": Execution,
+    "analysis": Analysis,
+    "slurm": Slurm,
+    "sweep": Sweep,
+}
 
 
 # -------------------------------------------------------------------- loading

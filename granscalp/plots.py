@@ -108,6 +108,51 @@ def strength_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
     return _vs_s(out, table, [("qp_star", r"$(q/p)^*$")], "fig3_qp_star_vs_s", "Steady-state shear strength")
 
 
+def anisotropies_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
+    """Fig. 5: (a) a_c and a_ln, (b) a_fn and a_ft, steady-state means against s, one series per b."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    panels = (
+        (axes[0], (("a_c", "o", "-"), ("a_ln", "s", "--")), "(a) contacts and branches"),
+        (axes[1], (("a_fn", "o", "-"), ("a_ft", "s", "--")), "(b) normal and tangential forces"),
+    )
+    for ax, quantities, title in panels:
+        for name, marker, style in quantities:
+            for i, (b, group) in enumerate(_by_b(table)):
+                ax.errorbar(
+                    group["s"],
+                    group[name],
+                    yerr=group.get(name + "_sem"),
+                    marker=marker,
+                    ls=style,
+                    color=f"C{i}",
+                    capsize=3,
+                    label=f"${name[0]}_{{{name[2:]}}}$, b = {b:g}",
+                )
+        ax.set_xlabel("size span $s$")
+        ax.set_ylabel("anisotropy (steady state)")
+        ax.set_title(title)
+        ax.axhline(0.0, color="0.7", lw=0.5)
+        ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out / "figures", "fig5_anisotropies_vs_s")
+
+
+def eq6_check(out: Path, runs) -> list[Path]:
+    """Eq. 6: (a_c + a_ln + a_fn + a_ft) / 2 against the measured q/p, every snapshot of every run."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for run, path in runs:
+        reduced = store.read_table(path, "reduced")
+        shear = reduced[reduced["stage"] == "shear"]
+        s = run["params"]["sample"]
+        ax.plot(shear["qp"], shear["qp_fabric"], "o", ms=3, label=f"s = {s['size_span']:g}, b = {s['shape_b']:g}")
+    lo, hi = ax.get_xlim()
+    ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="eq. 6 exact")
+    ax.set_xlabel(r"measured $q/p$ (contact stress)")
+    ax.set_ylabel(r"$\frac{1}{2}(a_c + a_{ln} + a_{fn} + a_{ft})$")
+    ax.set_title("q/p from fabric (eq. 6)")
+    ax.legend(fontsize=7)
+    return _save(fig, out / "figures", "eq6_qp_from_fabric")
+
+
 def packing(out: Path, path: Path, key: str, name: str, title: str, forces: bool) -> list[Path]:
     """A snapshot's disks (floating ones, with 0 or 1 contact, in white) or its normal-force network."""
     snap = store.read_snapshot_h5(path, key)
@@ -147,6 +192,8 @@ def plot_campaign(out: Path) -> list[Path]:
     table = summary.build(out)
     table = table[table["status"] == "completed"]
     paths = grading_curves(out, runs) + qp_vs_strain(out, runs) + strength_vs_s(out, table)
+    if "a_c" in table and table["a_c"].notna().any():
+        paths += anisotropies_vs_s(out, table) + eq6_check(out, runs)
     for run, path in runs:
         s = run["params"]["sample"]
         label = f"s = {s['size_span']:g}, b = {s['shape_b']:g}"

@@ -88,9 +88,36 @@ def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
     }
 
 
-def reduce_snapshots(snapshots: list[dict], thickness: float = 1.0) -> pd.DataFrame:
-    """One row of :func:`snapshot_row` per snapshot, in strain order."""
-    return pd.DataFrame([snapshot_row(s, thickness) for s in snapshots])
+def reduce_snapshots(
+    snapshots: list[dict], thickness: float = 1.0, exclude_floating: bool = False, n_bins: int = 36
+) -> pd.DataFrame:
+    """Per snapshot: :func:`snapshot_row` and the microstructure of ``fabric.snapshot_fabric``, in strain order."""
+    from . import fabric
+
+    rows = []
+    for snap in snapshots:
+        row = snapshot_row(snap, thickness)
+        row.update(fabric.snapshot_fabric(snap, row["theta_sigma"], exclude_floating, n_bins))
+        row["eq6_gap"] = row["qp_fabric"] / row["qp"] - 1.0 if row["qp"] > 0 else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+FABRIC_COLUMNS = (
+    "a_c",
+    "a_ln",
+    "a_fn",
+    "a_ft",
+    "qp_fabric",
+    "a_c_moment",
+    "a_ln_moment",
+    "a_fn_moment",
+    "a_ft_moment",
+    "qp_fabric_moment",
+    "z",
+    "z_nonfloating",
+    "floating_fraction",
+)
 
 
 def mean_sem(values: np.ndarray) -> tuple[float, float]:
@@ -121,15 +148,20 @@ def steady_state(reduced: pd.DataFrame, start_strain: float) -> dict:
         "strain_at_peak": float(shear.loc[shear["qp"].idxmax(), "strain"]) if len(shear) else float("nan"),
         "n_steady": len(window),
     }
-    for col, name in (
+    columns = [
         ("qp", "qp_star"),
         ("wall_qp", "wall_qp_star"),
         ("solid_fraction", "solid_fraction"),
         ("coordination", "coordination"),
         ("p", "p_star"),
         ("wall_sxx", "lateral_stress"),
-    ):
+    ]
+    columns += [(c, c) for c in FABRIC_COLUMNS if c in window]
+    for col, name in columns:
         out[name], out[name + "_sem"] = mean_sem(window[col].to_numpy())
+    if "qp_fabric" in window and len(window):
+        # Eq. 6 in the steady state: relative gap of the window means.
+        out["eq6_gap_steady"] = float(window["qp_fabric"].mean() / window["qp"].mean() - 1.0)
     compacted = reduced[reduced["stage"] == "compaction"]
     if len(compacted):
         out["solid_fraction_compacted"] = float(compacted["solid_fraction"].iloc[-1])

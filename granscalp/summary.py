@@ -35,6 +35,25 @@ COLUMNS = [
     "solid_fraction_compacted",
     "psd_fit_error",
     "wall_time_s",
+    # Microstructure (issue 5): steady-state means and standard errors.
+    "z",
+    "z_sem",
+    "z_nonfloating",
+    "z_nonfloating_sem",
+    "floating_fraction",
+    "floating_fraction_sem",
+    "a_c",
+    "a_c_sem",
+    "a_ln",
+    "a_ln_sem",
+    "a_fn",
+    "a_fn_sem",
+    "a_ft",
+    "a_ft_sem",
+    "qp_fabric",
+    "qp_fabric_sem",
+    "eq6_gap_steady",
+    "qp_fabric_moment",
 ]
 
 

@@ -176,7 +176,8 @@ class Biaxial:
         self.stage = "placement"
         self.failure = None
         self.prep_info = {}
-        self.gravity = any(e["class"] == "GravityEngine" for e in params["scene"]["engines"])
+        self.gravity = any(e["class"] == "GravityEngine" and any(e["args"]["gravity"]["vector3"])
+                           for e in params["scene"]["engines"])
         self.energy = []
         masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
         self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
