@@ -132,3 +132,52 @@ def test_steady_means_of_contact_and_wall_stress_agree(tiny_campaign):
     table = pd.read_csv(tiny_campaign / "summary.csv")
     assert (table["p_gap_steady"].abs() < 0.03).all()
     assert (table["q_gap_steady"].abs() < 0.05).all()
+
+
+def steady_window(run_dir):
+    reduced = store.read_table(run_dir / "result.h5", "reduced")
+    return reduced[(reduced["stage"] == "shear") & (reduced["strain"] >= 0.02 - 1e-9)]
+
+
+def test_microstructure_columns_are_in_the_summary(tiny_campaign):
+    table = pd.read_csv(tiny_campaign / "summary.csv")
+    columns = ["a_c", "a_ln", "a_fn", "a_ft", "qp_fabric", "z", "z_nonfloating", "floating_fraction"]
+    for column in columns + [c + "_sem" for c in columns]:
+        assert np.isfinite(table[column]).all(), column
+    assert ((table["floating_fraction"] > 0) & (table["floating_fraction"] < 0.5)).all()
+    assert (table["z_nonfloating"] > table["z"]).all(), "removing rattlers raises the coordination"
+    # Under axial compression the contact network and the normal forces align with the major stress.
+    assert (table["a_c"] > 0.05).all()
+    assert (table["a_fn"] > 0.05).all()
+
+
+def test_eq6_holds_in_the_steady_state(tiny_campaign):
+    """Eq. 6 drops products of anisotropies (a_c a_fn / 2 ~ 0.08 here): 12 % is its own accuracy."""
+    table = pd.read_csv(tiny_campaign / "summary.csv")
+    assert (table["eq6_gap_steady"].abs() < 0.12).all(), table[["qp_star", "qp_fabric", "eq6_gap_steady"]]
+
+
+def test_fit_and_moment_methods_agree_on_real_runs(tiny_campaign):
+    for run_dir in run_dirs(tiny_campaign):
+        window = steady_window(run_dir)
+        for name in ("a_c", "a_ln", "a_fn", "a_ft"):
+            gap = abs(window[name].mean() - window[name + "_moment"].mean())
+            assert gap < 0.03, (run_dir.name, name, gap)
+
+
+def test_every_figure_is_written_and_not_blank(tiny_campaign):
+    import matplotlib.image
+
+    result = invoke("plot", str(tiny_campaign))
+    assert result.exit_code == 0, result.output
+    figures = tiny_campaign / "figures"
+    expected = ["fig1_grading_curves", "fig3_qp_star_vs_s", "fig5_anisotropies_vs_s", "qp_vs_strain",
+                "eq6_qp_from_fabric"]
+    expected += [f"fig2_packing_{p.name}" for p in run_dirs(tiny_campaign)]
+    expected += [f"fig4_forces_{p.name}" for p in run_dirs(tiny_campaign)]
+    for stem in expected:
+        png = figures / f"{stem}.png"
+        assert png.is_file(), stem
+        assert (figures / f"{stem}.pdf").stat().st_size > 1000
+        pixels = matplotlib.image.imread(png)
+        assert pixels[..., :3].std() > 0.05, f"{stem} looks blank"
