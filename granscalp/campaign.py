@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 
 from . import __version__, engine, psd, reduce, scene, store
-from .config import Analysis, Config
+from .config import Analysis, Config, Guards
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, canonical_json
@@ -43,7 +43,8 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
         "source": cfg.source,
         "campaign": {"name": cfg.campaign.name, "out": str(out)},
         "execution": {"jobs": cfg.execution.jobs, "timeout_s": cfg.execution.timeout_s},
-        "analysis": {"exclude_floating": cfg.analysis.exclude_floating, "n_bins": cfg.analysis.n_bins},
+        "analysis": dataclasses.asdict(cfg.analysis),
+        "guards": dataclasses.asdict(cfg.guards),
         "sweep": {"grid": cfg.sweep.grid, "replicates": cfg.sweep.replicates},
         "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],
     }
@@ -77,14 +78,22 @@ def diameters_for(params: dict) -> np.ndarray:
 PACKINGS = "packings"
 
 
+def campaign_section(out: Path, name: str, cls: type) -> dict:
+    """A campaign-level section (analysis, guards) from ``campaign.yaml``, else its defaults."""
+    resolved = Path(out) / "campaign.yaml"
+    section = yaml.safe_load(resolved.read_text()).get(name) if resolved.is_file() else None
+    return section or dataclasses.asdict(cls())
+
+
 def engine_input(out: Path, spec: RunSpec) -> dict:
-    """Everything the engine reads for ``spec``: parameters, diameters, scene and packing."""
+    """Everything the engine reads for ``spec``: parameters, diameters, scene, packing and guards."""
     diameters = diameters_for(spec.params)
     key = scene.preparation_key(spec.params)
     return {
         **spec.params,
         "diameters": [float(d) for d in diameters],
         "scene": scene.assemble(spec.params, float(diameters.mean()) / 2.0),
+        "guards": campaign_section(out, "guards", Guards),
         "packing": {
             "key": key,
             "reuse": spec.params["compaction"]["reuse"],
@@ -98,7 +107,15 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
 def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
     """Sample the PSD and write the engine's inputs; return the engine command."""
     if run_dir.exists():
-        for stale in ("snapshots", "history.npz", "engine.json", "progress.json", "packing.yade.gz", RESULT_FILE):
+        for stale in (
+            "snapshots",
+            "history.npz",
+            "engine.json",
+            "progress.json",
+            "packing.yade.gz",
+            "guard.json",
+            RESULT_FILE,
+        ):
             path = run_dir / stale
             if path.is_dir():
                 for child in path.iterdir():
@@ -106,6 +123,21 @@ def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
             elif path.exists():
                 path.unlink()
     return engine.prepare(run_dir, engine_input(run_dir.parent, spec), build)
+
+
+def finalize_unstable(run_dir: Path, spec: RunSpec, wall_time_s: float) -> dict:
+    """Keep an unstable run's diagnostic and what it exported in ``result.h5`` (no summary: not valid)."""
+    diagnostic = json.loads((run_dir / "guard.json").read_text())
+    snapshots = store.read_snapshots(run_dir)
+    attrs = {
+        "run_id": spec.run_id,
+        "params": spec.params,
+        "granscalp_version": __version__,
+        "guard": diagnostic,
+        "wall_time_s": wall_time_s,
+    }
+    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {})
+    return diagnostic
 
 
 def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s: float) -> dict:
@@ -116,9 +148,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     tables = store.read_history(run_dir)
     engine_info = json.loads((run_dir / "engine.json").read_text())
     thickness = spec.params["sample"]["thickness"]
-    resolved = run_dir.parent / "campaign.yaml"
-    analysis = yaml.safe_load(resolved.read_text()).get("analysis") if resolved.is_file() else None
-    analysis = analysis or dataclasses.asdict(Analysis())
+    analysis = campaign_section(run_dir.parent, "analysis", Analysis)
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     summary = reduce.steady_state(reduced, spec.params["loading"]["steady_state_start"])
     s = spec.params["sample"]

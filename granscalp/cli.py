@@ -7,6 +7,7 @@ shows the traceback instead.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import signal
 import sys
@@ -16,7 +17,7 @@ import click
 import numpy as np
 import pandas as pd
 
-from . import __version__, campaign, config, engine, psd, slurm, state, store, summary, sweep
+from . import __version__, campaign, config, engine, guards, psd, slurm, state, store, summary, sweep
 from .errors import ConfigError, GranscalpError
 
 FORMATS = click.Choice(["table", "csv", "json"])
@@ -104,18 +105,24 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
         raise ConfigError(f"--out: expected a folder, got a file {folder}")
     by_id = {r.run_id: r for r in runs}
     todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
+    limits = dataclasses.asdict(cfg.guards)
+    refusals = {i: reason for i in todo_ids if (reason := guards.refusal(by_id[i].params, limits))}
     if dry_run:
         rows = [
             {
                 "run_id": r.run_id,
                 **r.swept,
                 "seed": r.params["sample"]["seed"],
-                "action": "run" if r.run_id in todo_ids else f"skip ({skipped[r.run_id]})",
+                "action": ("refuse" if r.run_id in refusals else "run")
+                if r.run_id in todo_ids
+                else f"skip ({skipped[r.run_id]})",
             }
             for r in runs
         ]
         click.echo(f"{len(runs)} runs in {folder}, {len(todo_ids)} to run (dry run: nothing written)")
         _emit(pd.DataFrame(rows), "table")
+        for run_id, reason in refusals.items():
+            click.echo(f"refused {run_id}: {reason}")
         click.echo("\n" + "\n".join(_scene_lines(runs)))
         if backend == "slurm" and todo_ids:
             resources = _resources(cfg)
@@ -134,6 +141,11 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
         campaign.write_resolved(folder, cfg, runs, build)
         # Plan again under the lock: the folder's state is now ours alone.
         todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
+        for run_id in todo_ids:
+            if run_id in refusals:
+                state.write_status(folder / run_id, status="refused", reason=refusals[run_id])
+                click.echo(f"refused {run_id}: {refusals[run_id]}", err=True)
+        todo_ids = [i for i in todo_ids if i not in refusals]
         if backend == "slurm":
             _submit_slurm(cfg, folder, todo_ids)
             return
@@ -228,7 +240,7 @@ def _status_rows(folder: Path) -> tuple[list[dict], dict]:
             if current == "pending" and row["slurm_state"] in ("PENDING", "RUNNING", "CONFIGURING"):
                 row["status"] = "queued"
         rows.append(row)
-        if current in ("failed", "unstable", "interrupted"):
+        if current in ("failed", "unstable", "interrupted", "refused"):
             details[run_id] = {**st, "slurm_log": task.get("log")}
     return rows, details
 

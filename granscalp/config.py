@@ -242,6 +242,11 @@ class Engine:
     control_period: int = _f(10, POSITIVE_INT, "steps between wall-force updates")
     history_period: int = _f(100, POSITIVE_INT, "steps between wall history samples")
     threads: int = _f(1, POSITIVE_INT, "OpenMP threads per run")
+    fixed_timestep: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "fixed dt = c sqrt(m_min / kn) with no time stepper; null: adaptive",
+    )
 
 
 @dataclass(frozen=True)
@@ -285,6 +290,25 @@ class Analysis:
 
 
 @dataclass(frozen=True)
+class Guards:
+    """Numerical guards (checked inside the engine) and refusals (checked before a run starts).
+
+    Not part of a run's identity: tightening a guard re-runs nothing that completed.
+    """
+
+    check_period: int = _f(1000, POSITIVE_INT, "steps between guard checks")
+    max_kinetic_ratio: float = _f(1.0, POSITIVE, "kinetic / (elastic + p A t) energy: p A t bounds the walls' work")
+    max_overlap: float = _f(0.05, POSITIVE, "largest overlap / diameter (rigid grains)")
+    outside_tolerance: float = _f(0.5, POSITIVE, "how far a disk may poke through a wall, in d_min")
+    lateral_stress_tolerance: float = _f(0.25, POSITIVE, "|lateral stress / p - 1| allowed during shear")
+    lateral_stress_patience: int = _f(10, POSITIVE_INT, "consecutive checks the lateral stress may be off")
+    min_timestep_ratio: float = _f(1e-3, POSITIVE, "dt / dt_cap below which the time step has collapsed")
+    max_mean_overlap: float = _f(0.005, POSITIVE, "refuse runs whose mean overlap ~ 1 / stiffness_level exceeds it")
+    max_inertial_number: float = _f(0.05, POSITIVE, "refuse faster shear: not quasi-static, walls cannot follow")
+    min_particles: int = _f(50, POSITIVE_INT, "refuse smaller samples: no representative volume")
+
+
+@dataclass(frozen=True)
 class Campaign:
     """Name and output folder of the campaign."""
 
@@ -316,6 +340,7 @@ class Config:
     engine: Engine
     execution: Execution
     analysis: Analysis
+    guards: Guards
     slurm: Slurm
     sweep: Sweep
     source: str = ""
@@ -330,6 +355,7 @@ SECTIONS = {
     "campaign": Campaign,
     "execution": Execution,
     "analysis": Analysis,
+    "guards": Guards,
     "slurm": Slurm,
     "sweep": Sweep,
 }

@@ -8,6 +8,7 @@ opens none.  The host never imports yade.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -22,7 +23,8 @@ from pathlib import Path
 from .errors import EngineError
 
 LAUNCHERS = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
-PACKAGES = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
+#: Debian's ``yade`` package ships every precision build (there are no separate packages).
+PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150": "yade"}
 SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent.parent / "yade_scripts"))
 SCRIPT_NAME = "biaxial.py"
 
@@ -37,6 +39,7 @@ class Build:
     version: str
 
 
+@functools.cache
 def find_build(name: str = "double") -> Build:
     """Locate the YADE build ``name`` from its Debian launcher script.
 

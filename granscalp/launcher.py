@@ -38,11 +38,15 @@ class Job:
 
 
 def start_run(spec: RunSpec, out: Path, build: engine.Build, threads: int) -> Job | None:
-    """Lock, prepare and start one run; None if another process holds its lock."""
+    """Lock, prepare and start one run; None if another process holds its lock.
+
+    ``build`` is the campaign's; a run whose ``engine.build`` differs gets its own.
+    """
     run_dir = Path(out) / spec.run_id
     lock = state.run_lock(run_dir)
     if lock is None:
         return None
+    build = engine.find_build(spec.params["engine"]["build"])
     try:
         command = campaign.prepare_run(run_dir, spec, build)
         process = engine.start(run_dir, command, threads)
@@ -56,7 +60,7 @@ def start_run(spec: RunSpec, out: Path, build: engine.Build, threads: int) -> Jo
     return Job(spec, run_dir, process, lock)
 
 
-def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float) -> dict:
+def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float, **extra) -> dict:
     return state.write_status(
         job.run_dir,
         status=status,
@@ -65,6 +69,7 @@ def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float
         wall_time_s=elapsed,
         log=str(job.run_dir / "engine.log"),
         log_tail=engine.log_tail(job.run_dir),
+        **extra,
     )
 
 
@@ -74,6 +79,13 @@ def conclude(job: Job, code: int, build: engine.Build) -> dict:
     try:
         if code < 0:
             return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
+        if code == 3 and (job.run_dir / "guard.json").is_file():
+            diagnostic = campaign.finalize_unstable(job.run_dir, job.spec, elapsed)
+            reason = (
+                f"guard {diagnostic['guard']} tripped in {diagnostic['stage']} at step {diagnostic['step']} "
+                f"(axial strain {diagnostic['strain']:.4f}): {diagnostic['values']}"
+            )
+            return _failed(job, "unstable", reason, code, elapsed, guard=diagnostic)
         if code != 0:
             return _failed(job, "failed", f"engine exited with code {code}", code, elapsed)
         try:

@@ -9,7 +9,8 @@ declared effects need, and none for the effects absent.
 effect (``effects.*``)    what it adds
 ========================  ====================================================
 (always)                  ForceResetter, InsertionSortCollider, InteractionLoop,
-                          GlobalStiffnessTimeStepper, NewtonIntegrator
+                          GlobalStiffnessTimeStepper, 4 ForceEngine (walls),
+                          NewtonIntegrator
 contact_damping           FrictViscoMat + FrictVisco law (normal dashpot)
 rolling_resistance,       CohFrictMat, ScGeom6D, CohFrict law with moments
 cohesion                  (grain-wall contacts keep the plain ScGeom law)
@@ -124,13 +125,18 @@ def engines(params: dict) -> list[dict]:
         _cls("ForceResetter"),
         {"class": "InsertionSortCollider", "args": {}, "functors": [_cls("Bo1_Sphere_Aabb"), _cls("Bo1_Wall_Aabb")]},
         {"class": "InteractionLoop", "args": {}, "geoms": geoms, "physics": physics, "laws": laws},
-        _cls(
-            "GlobalStiffnessTimeStepper",
-            timestepSafetyCoefficient=engine["timestep_safety"],
-            timeStepUpdateInterval=50,
-            label="timestepper",
-        ),
     ]
+    if engine.get("fixed_timestep") is None:  # else a fixed step, set by the engine script, and no stepper
+        listing.append(
+            _cls(
+                "GlobalStiffnessTimeStepper",
+                timestepSafetyCoefficient=engine["timestep_safety"],
+                timeStepUpdateInterval=50,
+                label="timestepper",
+            )
+        )
+    # Confining forces on the four walls (left, right, bottom, top), updated by the controller.
+    listing += [_cls("ForceEngine", ids=[wall], force={"vector3": [0.0, 0.0, 0.0]}) for wall in range(4)]
     if effects["gravity"] is not None:
         # mask 4: the grains only (they carry bit 4, the walls do not: walls have no weight).
         listing.append(

@@ -12,6 +12,7 @@ failed         the engine exited non-zero, timed out or its output was bad;
 interrupted    stopped from outside (signal, Ctrl-C, granscalp killed):
                started again by the next ``sweep``
 unstable       a numerical guard stopped it (see the diagnostic)
+refused        not started: a hard case outside what the model supports (the reason says why)
 incomplete     flagged completed, but its product is missing or unreadable
 stale          a run folder no longer in the campaign's sweep: kept, never deleted
 =============  ===============================================================
@@ -37,7 +38,7 @@ from .errors import CampaignError
 STATUS_FILE = "status.json"
 RESULT_FILE = "result.h5"
 LOCK_FILE = ".lock"
-RESTARTABLE = ("pending", "interrupted", "incomplete")
+RESTARTABLE = ("pending", "interrupted", "incomplete", "refused")  # refusals are checked again at every sweep
 
 
 def write_atomic(path: Path, text: str) -> None:

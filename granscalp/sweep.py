@@ -49,7 +49,10 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
     """Deterministic id: readable swept values plus a hash of all parameters."""
     digest = hashlib.sha256(canonical_json(params).encode()).hexdigest()[:10]
     parts = []
-    for key, value in swept.items():
+    others = [k for k in swept if k not in LABELS]
+    # Readable labels for the PSD keys, and for at most two other swept keys (the hash tells runs apart).
+    shown = {k: v for k, v in swept.items() if k in LABELS or (len(others) <= 2 and k in others)}
+    for key, value in shown.items():
         label = LABELS.get(key, key.split(".")[-1])
         text = f"{value:g}" if isinstance(value, float) else str(value)
         parts.append(f"{label}{text}")

@@ -171,8 +171,13 @@ def test_every_figure_is_written_and_not_blank(tiny_campaign):
     result = invoke("plot", str(tiny_campaign))
     assert result.exit_code == 0, result.output
     figures = tiny_campaign / "figures"
-    expected = ["fig1_grading_curves", "fig3_qp_star_vs_s", "fig5_anisotropies_vs_s", "qp_vs_strain",
-                "eq6_qp_from_fabric"]
+    expected = [
+        "fig1_grading_curves",
+        "fig3_qp_star_vs_s",
+        "fig5_anisotropies_vs_s",
+        "qp_vs_strain",
+        "eq6_qp_from_fabric",
+    ]
     expected += [f"fig2_packing_{p.name}" for p in run_dirs(tiny_campaign)]
     expected += [f"fig4_forces_{p.name}" for p in run_dirs(tiny_campaign)]
     for stem in expected:

@@ -69,7 +69,7 @@ ALLOWED = {
     "Ig2_Sphere_Sphere_ScGeom6D", "Ig2_Wall_Sphere_ScGeom", "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
     "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys", "Law2_ScGeom_FrictViscoPhys_CundallStrackVisco",
     "Law2_ScGeom6D_CohFrictPhys_CohesionMoment", "Law2_ScGeom_FrictPhys_CundallStrack", "FrictViscoMat",
-    "CohFrictMat",
+    "CohFrictMat", "ForceEngine",
 }
 
 
@@ -111,7 +111,7 @@ def normal_force(phys):
 def write_json_atomic(path, data):
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
-        json.dump(data, fh)
+        json.dump(data, fh, default=float)  # high-precision builds hand out mpmath numbers
     os.replace(tmp, path)
 
 
@@ -181,7 +181,11 @@ class Biaxial:
         self.energy = []
         masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
         self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
-        self.dt_floor = 1e-6 * self.dt_cap
+        self.guards = params["guards"]
+        self.lateral_off = 0
+        self.d_min = float(2.0 * self.radii.min())
+        fixed = params["engine"].get("fixed_timestep")
+        self.fixed_dt = float(fixed) * math.sqrt(float(masses.min()) / self.kn) if fixed else None
         self.snapshot_index = 0
         self.history = []
         self.timings = {}
@@ -232,7 +236,7 @@ class Biaxial:
             w.mask = 1 | 2  # interacts with the grains, has no weight
         self.fix_walls()
         self.install_engines()
-        O.dt = self.dt_cap
+        O.dt = self.fixed_dt or self.dt_cap
 
     def install_engines(self):
         """(Re)create the engine list from the scene description, with this run's time-step cap."""
@@ -245,6 +249,11 @@ class Biaxial:
                 extra = {"verletDist": 0.1 * float(self.radii.min())}
             engines.append(instantiate(spec, **extra))
         O.engines = engines
+        # The confining forces: one ForceEngine per wall (permanent forces are not applied by the
+        # high-precision builds of YADE 2023.02a).
+        self.wall_force = dict((e.ids[0], e) for e in engines if type(e).__name__ == "ForceEngine")
+        if self.fixed_dt:
+            O.dt = self.fixed_dt  # no time stepper in the scene: a fixed step c sqrt(m_min / kn)
         O.timingEnabled = False
         O.trackEnergy = bool(self.p["scene"]["track_energy"])
 
@@ -302,12 +311,12 @@ class Biaxial:
     def set_lateral_forces(self, vertical_too):
         x0, x1, y0, y1 = self.box()
         fx = self.pressure * self.thickness * (y1 - y0)
-        O.forces.setPermF(WALL_LEFT, Vector3(fx, 0, 0))
-        O.forces.setPermF(WALL_RIGHT, Vector3(-fx, 0, 0))
+        self.wall_force[WALL_LEFT].force = Vector3(fx, 0, 0)
+        self.wall_force[WALL_RIGHT].force = Vector3(-fx, 0, 0)
         if vertical_too:
             fy = self.pressure * self.thickness * (x1 - x0)
-            O.forces.setPermF(WALL_BOTTOM, Vector3(0, fy, 0))
-            O.forces.setPermF(WALL_TOP, Vector3(0, -fy, 0))
+            self.wall_force[WALL_BOTTOM].force = Vector3(0, fy, 0)
+            self.wall_force[WALL_TOP].force = Vector3(0, -fy, 0)
 
     def control(self):
         """Called by a PyRunner every ``control_period`` steps.
@@ -323,8 +332,8 @@ class Biaxial:
 
     def _control(self):
         self.set_lateral_forces(vertical_too=(self.stage == "compaction"))
-        if O.dt < self.dt_floor:
-            raise RuntimeError("time step %.3g s fell below the floor %.3g s" % (O.dt, self.dt_floor))
+        if O.iter % int(self.guards["check_period"]) == 0:
+            self.check_guards()
         if self.stage == "compaction":
             if O.iter % int(self.p["compaction"]["check_period"]) == 0:
                 self.check_compaction()
@@ -342,6 +351,74 @@ class Biaxial:
                 self.finished = True
                 O.pause()
         self.maybe_progress()
+
+    # ------------------------------------------------------------ guards
+    def check_guards(self):
+        """Numerical soundness, checked every ``guards.check_period`` steps in every stage.
+
+        A tripped guard writes ``guard.json`` (stage, step, strain, guard, values) and
+        stops the process with exit code 3: the host marks the run ``unstable``.
+        """
+        g = self.guards
+        if O.dt < float(g["min_timestep_ratio"]) * self.dt_cap:
+            self.trip("timestep_collapsed", dt=float(O.dt), dt_cap=self.dt_cap,
+                      floor=float(g["min_timestep_ratio"]) * self.dt_cap)
+        x0, x1, y0, y1 = self.box()
+        worst_outside, worst_body, bad = 0.0, -1, None
+        for bid in range(4, len(O.bodies)):
+            b = O.bodies[bid]
+            pos, vel, r = b.state.pos, b.state.vel, b.shape.radius
+            force = O.forces.f(bid)
+            values = (pos[0], pos[1], vel[0], vel[1], force[0], force[1])
+            if not all(math.isfinite(v) for v in values):
+                bad = (bid, values)
+                break
+            outside = max(x0 - (pos[0] - r), (pos[0] + r) - x1, y0 - (pos[1] - r), (pos[1] + r) - y1)
+            if outside > worst_outside:
+                worst_outside, worst_body = outside, bid
+        if bad is not None or not all(math.isfinite(v) for v in (x0, x1, y0, y1)):
+            self.trip("non_finite", body=bad[0] if bad else None, values=list(bad[1]) if bad else [x0, x1, y0, y1])
+        if worst_outside > float(g["outside_tolerance"]) * self.d_min:
+            self.trip("particle_outside", body=worst_body, distance_m=worst_outside,
+                      limit_m=float(g["outside_tolerance"]) * self.d_min)
+        kinetic = utils.kineticEnergy()
+        elastic, max_overlap = 0.0, 0.0
+        for i in O.interactions:
+            if not i.isReal:
+                continue
+            fn = i.phys.normalForce.norm()
+            elastic += 0.5 * fn * fn / self.kn
+            r1 = O.bodies[i.id1].shape.radius if i.id1 >= 4 else 0.0
+            r2 = O.bodies[i.id2].shape.radius if i.id2 >= 4 else 0.0
+            max_overlap = max(max_overlap, i.geom.penetrationDepth / (2.0 * max(r1, r2)))
+        if not math.isfinite(kinetic) or not math.isfinite(elastic):
+            self.trip("non_finite", kinetic_energy=kinetic, elastic_energy=elastic)
+        # Energy the boundary can have supplied: the confining pressure closing the whole box, p A t (J).
+        # Kinetic energy beyond it (plus the stored elastic energy) was created by the integration.
+        work_bound = self.pressure * (x1 - x0) * (y1 - y0) * self.thickness
+        if kinetic > float(g["max_kinetic_ratio"]) * (work_bound + elastic):
+            self.trip("kinetic_energy", kinetic_J=float(kinetic), elastic_J=elastic, work_bound_J=work_bound,
+                      limit_ratio=float(g["max_kinetic_ratio"]))
+        if max_overlap > float(g["max_overlap"]):
+            self.trip("overlap", max_overlap_over_d=max_overlap, limit=float(g["max_overlap"]))
+        if self.stage == "shear":
+            sxx = self.wall_stress()[0]
+            if abs(sxx / self.pressure - 1.0) > float(g["lateral_stress_tolerance"]):
+                self.lateral_off += 1
+                if self.lateral_off > int(g["lateral_stress_patience"]):
+                    self.trip("lateral_stress", lateral_stress_Pa=sxx, confining_pressure_Pa=self.pressure,
+                              checks_off=self.lateral_off, tolerance=float(g["lateral_stress_tolerance"]))
+            else:
+                self.lateral_off = 0
+
+    def trip(self, guard, **values):
+        diagnostic = {"guard": guard, "stage": self.stage, "step": O.iter, "strain": self.axial_strain(),
+                      "time": O.time, "values": values}
+        write_json_atomic("guard.json", diagnostic)
+        self.maybe_progress(force=True)
+        sys.stderr.write("guard %s tripped: %s\n" % (guard, json.dumps(diagnostic, default=float)))
+        sys.stderr.flush()
+        os._exit(3)
 
     def check_compaction(self):
         comp = self.p["compaction"]
@@ -524,7 +601,7 @@ class Biaxial:
         self.free_walls()
         for wid, sign in ((WALL_BOTTOM, 1.0), (WALL_TOP, -1.0)):
             w = O.bodies[wid]
-            O.forces.setPermF(wid, Vector3(0, 0, 0))
+            self.wall_force[wid].force = Vector3(0, 0, 0)
             w.state.blockedDOFs = "xyzXYZ"
             w.state.vel = Vector3(0, sign * 0.5 * velocity, 0)
         self.set_lateral_forces(vertical_too=False)

@@ -1,0 +1,130 @@
+"""Hard cases stay numerically stable: guards, refusals, determinism and precision builds (real engine)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from granscalp import config, guards, state, store, sweep
+
+from .conftest import TINY, invoke
+
+pytestmark = pytest.mark.slow
+SHORT = [
+    "--set",
+    "loading.axial_strain=0.02",
+    "--set",
+    "loading.steady_state_start=0.01",
+    "--set",
+    "loading.export_interval=0.005",
+    "--set",
+    "compaction.max_steps=300000",
+]
+
+
+def sweep_cmd(out, *args, expect=0):
+    result = invoke("sweep", str(TINY), "--out", str(out), *SHORT, *args)
+    assert result.exit_code == expect, result.output
+    return pd.read_csv(out / "summary.csv")
+
+
+def test_a_forced_blow_up_is_caught_and_kept_out_of_the_summary(tmp_path):
+    """dt = 3 sqrt(m_min / kn), far above critical: a guard must stop it as unstable."""
+    out = tmp_path / "c"
+    table = sweep_cmd(out, "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=3.0", expect=1)
+    assert table["status"].tolist() == ["unstable"]
+    assert table["qp_star"].isna().all(), "an unstable run's numbers never enter the summary"
+    run_dir = next(out.glob("*/status.json")).parent
+    st = state.read_status(run_dir)
+    assert st["exit_code"] == 3
+    assert st["guard"]["guard"] in ("particle_outside", "kinetic_energy", "non_finite", "overlap")
+    assert st["guard"]["stage"] == "compaction"
+    attrs = store.read_attrs(run_dir / "result.h5")
+    assert attrs["guard"]["guard"] == st["guard"]["guard"]
+    assert "summary" not in attrs
+    status = invoke("status", str(out))
+    assert "unstable" in status.output
+    assert f"guard {st['guard']['guard']} tripped" in status.output
+
+
+def test_a_stable_fixed_step_passes_every_guard(tmp_path):
+    """The guards are not trigger-happy: dt = 0.3 sqrt(m_min / kn) runs to the end."""
+    table = sweep_cmd(tmp_path / "c", "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=0.3")
+    assert table["status"].tolist() == ["completed"]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        pytest.param({"material": {"stiffness_level": 100.0}}, "mean overlap ~1 % of d", id="soft"),
+        pytest.param({"loading": {"inertial_number": 0.1}}, "quasi-static", id="fast"),
+        pytest.param({"sample": {"n_particles": 30}}, "representative volume", id="tiny"),
+    ],
+)
+def test_refusals_say_why(overrides, fragment):
+    raw = {"sweep": {"grid": {"s": [0.5]}}, **overrides}
+    cfg = config.from_dict(raw)
+    (spec,) = sweep.expand(cfg)
+    reason = guards.refusal(spec.params, dataclasses.asdict(cfg.guards))
+    assert reason is not None
+    assert fragment in reason
+
+
+def test_a_refused_run_never_starts(tmp_path):
+    out = tmp_path / "c"
+    table = sweep_cmd(out, "--set", "sweep.grid.s=[0.4]", "--set", "material.stiffness_level=100", expect=1)
+    assert table["status"].tolist() == ["refused"]
+    run_dir = out / table["run_id"][0]
+    assert not (run_dir / "engine.log").exists()
+    assert "rigid-grain assumption" in state.read_status(run_dir)["reason"]
+
+
+def snapshots_bytes(run_dir):
+    out = {}
+    for path in sorted((run_dir / "snapshots").glob("*.npz")):
+        with np.load(path) as z:
+            out[path.name] = {k: z[k].tobytes() for k in z.files}
+    return out
+
+
+def test_same_seed_and_settings_give_bitwise_identical_exports(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    sweep_cmd(a, "--set", "sweep.grid.s=[0.6]")
+    sweep_cmd(b, "--set", "sweep.grid.s=[0.6]")
+    (run_a,) = [p.parent for p in a.glob("*/result.h5")]
+    (run_b,) = [p.parent for p in b.glob("*/result.h5")]
+    assert snapshots_bytes(run_a) == snapshots_bytes(run_b)
+    other = tmp_path / "other_seed"
+    sweep_cmd(other, "--set", "sweep.grid.s=[0.6]", "--set", "sample.seed=2")
+    (run_c,) = [p.parent for p in other.glob("*/result.h5")]
+    assert snapshots_bytes(run_c) != snapshots_bytes(run_a), "the check can fail"
+
+
+def test_longdouble_agrees_with_double(tmp_path):
+    """Same tiny scene on yade-longdouble and double: trajectories part (the dynamics is chaotic),
+    the physics must not: (q/p)* within three combined standard errors, and the compacted state close."""
+    out = tmp_path / "c"
+    table = sweep_cmd(
+        out,
+        "--set",
+        "sweep.grid={engine.build: [double, longdouble]}",
+        "--set",
+        "sample.n_particles=150",
+        "--set",
+        "loading.axial_strain=0.03",
+        "--set",
+        "loading.steady_state_start=0.01",
+        "--jobs",
+        "2",
+    )
+    assert (table["status"] == "completed").all(), table
+    double, longdouble = (table[table["engine.build"] == b].iloc[0] for b in ("double", "longdouble"))
+    noise = np.hypot(double["qp_star_sem"], longdouble["qp_star_sem"])
+    assert abs(double["qp_star"] - longdouble["qp_star"]) < 3 * noise + 0.01, (double["qp_star"], longdouble["qp_star"])
+    assert longdouble["solid_fraction_compacted"] == pytest.approx(double["solid_fraction_compacted"], abs=0.01)
+    infos = {json.loads(p.read_text())["precision"] for p in out.glob("*/engine.json")}
+    assert infos == {"PrecisionDouble", "PrecisionLongDouble"}
