@@ -302,9 +302,14 @@ def status_cmd(folder: str, fmt: str) -> None:
 @handle_errors
 def summary_cmd(folder: str, fmt: str) -> None:
     """Steady-state results of every run in FOLDER (also written to FOLDER/summary.csv)."""
-    table = summary.build(Path(folder))
-    summary.write(Path(folder), table)
+    _write_summary(Path(folder), fmt)
+
+
+def _write_summary(folder: Path, fmt: str) -> tuple[pd.DataFrame, Path]:
+    table = summary.build(folder)
+    path = summary.write(folder, table)
     _emit(table, fmt)
+    return table, path
 
 
 @main.command("collect")
@@ -313,9 +318,7 @@ def summary_cmd(folder: str, fmt: str) -> None:
 @handle_errors
 def collect_cmd(folder: str, fmt: str) -> None:
     """Build FOLDER/summary.csv from the runs' results (after a Slurm submission)."""
-    table = summary.build(Path(folder))
-    path = summary.write(Path(folder), table)
-    _emit(table, fmt)
+    table, path = _write_summary(Path(folder), fmt)
     current = table[table["status"] != "stale"]
     done = int((current["status"] == "completed").sum())
     click.echo(f"collect: {done} of {len(current)} runs completed; summary: {path}", err=True)

@@ -65,13 +65,17 @@ def grading_curves(out: Path, runs) -> list[Path]:
     return _save(fig, out / "figures", "fig1_grading_curves")
 
 
+def _shear_tables(runs):
+    """(run, its reduced table's shear rows, its sample parameters) for every run."""
+    for run, path in runs:
+        reduced = store.read_table(path, "reduced")
+        yield run, reduced[reduced["stage"] == "shear"], run["params"]["sample"]
+
+
 def qp_vs_strain(out: Path, runs) -> list[Path]:
     """q/p against axial strain for every run (contact stress; wall stress dashed)."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for run, path in runs:
-        reduced = store.read_table(path, "reduced")
-        shear = reduced[reduced["stage"] == "shear"]
-        s = run["params"]["sample"]
+    for _run, shear, s in _shear_tables(runs):
         line = ax.plot(
             shear["strain"],
             shear["qp"],
@@ -139,10 +143,7 @@ def anisotropies_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
 def eq6_check(out: Path, runs) -> list[Path]:
     """Eq. 6: (a_c + a_ln + a_fn + a_ft) / 2 against the measured q/p, every snapshot of every run."""
     fig, ax = plt.subplots(figsize=(5, 5))
-    for run, path in runs:
-        reduced = store.read_table(path, "reduced")
-        shear = reduced[reduced["stage"] == "shear"]
-        s = run["params"]["sample"]
+    for _run, shear, s in _shear_tables(runs):
         ax.plot(shear["qp"], shear["qp_fabric"], "o", ms=3, label=f"s = {s['size_span']:g}, b = {s['shape_b']:g}")
     lo, hi = ax.get_xlim()
     ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="eq. 6 exact")

@@ -14,9 +14,31 @@ ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "configs" / "tiny.yaml"
 
 
+#: Overrides that make tiny.yaml shorter still (2 % axial strain), for tests of effects and guards.
+SHORT = [
+    "--set",
+    "loading.axial_strain=0.02",
+    "--set",
+    "loading.steady_state_start=0.01",
+    "--set",
+    "loading.export_interval=0.005",
+    "--set",
+    "compaction.max_steps=300000",
+]
+
+
 def invoke(*args: str):
     """Run the CLI in-process; return click's Result."""
     return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def sweep_summary(out: Path, *args: str, expect: int = 0):
+    """`granscalp sweep configs/tiny.yaml --out OUT ARGS...`; check the exit code; return summary.csv."""
+    import pandas as pd
+
+    result = invoke("sweep", str(TINY), "--out", str(out), *args)
+    assert result.exit_code == expect, result.output
+    return pd.read_csv(out / "summary.csv")
 
 
 @pytest.fixture(scope="session")

@@ -10,25 +10,12 @@ import pytest
 
 from granscalp import store
 
-from .conftest import TINY, invoke
+from .conftest import SHORT, sweep_summary
 
 pytestmark = pytest.mark.slow
-SHORT = [
-    "--set",
-    "loading.axial_strain=0.02",
-    "--set",
-    "loading.steady_state_start=0.01",
-    "--set",
-    "loading.export_interval=0.005",
-    "--set",
-    "compaction.max_steps=300000",
-]
 
 
-def sweep(out, *args):
-    result = invoke("sweep", str(TINY), "--out", str(out), *args)
-    assert result.exit_code == 0, result.output
-    return pd.read_csv(out / "summary.csv")
+sweep = sweep_summary
 
 
 def engine_info(out) -> dict:

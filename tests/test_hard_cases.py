@@ -6,30 +6,17 @@ import dataclasses
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from granscalp import config, guards, state, store, sweep
 
-from .conftest import TINY, invoke
+from .conftest import SHORT, invoke, sweep_summary
 
 pytestmark = pytest.mark.slow
-SHORT = [
-    "--set",
-    "loading.axial_strain=0.02",
-    "--set",
-    "loading.steady_state_start=0.01",
-    "--set",
-    "loading.export_interval=0.005",
-    "--set",
-    "compaction.max_steps=300000",
-]
 
 
 def sweep_cmd(out, *args, expect=0):
-    result = invoke("sweep", str(TINY), "--out", str(out), *SHORT, *args)
-    assert result.exit_code == expect, result.output
-    return pd.read_csv(out / "summary.csv")
+    return sweep_summary(out, *SHORT, *args, expect=expect)
 
 
 def test_a_forced_blow_up_is_caught_and_kept_out_of_the_summary(tmp_path):
