@@ -150,7 +150,7 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
             _submit_slurm(cfg, folder, todo_ids)
             return
         reporter = progress.make_reporter()
-        reporter.started(len(todo_ids), len(runs) - len(todo_ids))
+        reporter.started(len(todo_ids), len(runs) - len(todo_ids) - len(set(refusals) & set(by_id)))
         previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
         try:
             launcher.run_local(

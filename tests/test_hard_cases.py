@@ -6,9 +6,10 @@ import dataclasses
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from granscalp import config, guards, state, store, sweep
+from granscalp import campaign, config, guards, state, store, sweep
 
 from .conftest import SHORT, invoke, sweep_summary
 
@@ -115,3 +116,38 @@ def test_longdouble_agrees_with_double(tmp_path):
     assert longdouble["solid_fraction_compacted"] == pytest.approx(double["solid_fraction_compacted"], abs=0.01)
     infos = {json.loads(p.read_text())["precision"] for p in out.glob("*/engine.json")}
     assert infos == {"PrecisionDouble", "PrecisionLongDouble"}
+
+
+def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
+    """configs/hard_cases.yaml: every case completes with its invariants held, is refused with its
+    reason, or (the forced blow-up) is stopped by a guard; none ends with silent garbage."""
+    from .conftest import ROOT
+
+    out = tmp_path / "hard"
+    result = invoke("sweep", str(ROOT / "configs" / "hard_cases.yaml"), "--out", str(out))
+    assert result.exit_code == 1, result.output  # refusals and the blow-up are not completions
+    table = pd.read_csv(out / "summary.csv")
+    assert len(table) == 11
+    by_status = table.groupby("status")["run_id"].count().to_dict()
+    assert by_status == {"completed": 7, "refused": 3, "unstable": 1}, by_status
+    blown = table[table["status"] == "unstable"]
+    assert len(blown) == 1
+    assert state.read_status(out / blown["run_id"].iloc[0])["guard"]["guard"] in (
+        "particle_outside",
+        "kinetic_energy",
+        "non_finite",
+        "overlap",
+    )
+    done = table[table["status"] == "completed"]
+    assert np.isfinite(done[["qp_star", "solid_fraction", "coordination", "a_c", "a_fn"]].to_numpy()).all()
+    assert (done["p_gap_steady"].abs() < 0.03).all()
+    assert (done["q_gap_steady"].abs() < 0.15).all()  # 100-300 disks: q fluctuates most
+    assert (done["stress_gap_max"] < 0.1).all()
+    params = {r["run_id"]: r["params"] for r in campaign.read_resolved(out)["runs"]}
+    pressure = np.array([params[i]["loading"]["confining_pressure"] for i in done["run_id"]])
+    assert (np.abs(done["lateral_stress"] / pressure - 1) < 0.05).all()
+    for run_id in done["run_id"]:
+        reduced = store.read_table(out / run_id / "result.h5", "reduced")
+        assert reduced["max_overlap_ratio"].max() < 0.01, run_id
+    for run_id in table.loc[table["status"] == "refused", "run_id"]:
+        assert state.read_status(out / run_id)["reason"], "a refusal says why"
