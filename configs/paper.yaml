@@ -40,3 +40,8 @@ sweep:
   zip:
     b: [1, 2, 3, 4, 5]
     sample.n_particles: [10000, 25000, 40000, 55000, 70000]
+slurm:                       # granscalp sweep configs/paper.yaml --backend slurm
+  time: "7-00:00:00"
+  mem: 8G
+  cpus_per_task: 1
+  max_concurrent: 25

@@ -304,7 +304,7 @@ class Guards:
     lateral_stress_patience: int = _f(10, POSITIVE_INT, "consecutive checks the lateral stress may be off")
     min_timestep_ratio: float = _f(1e-3, POSITIVE, "dt / dt_cap below which the time step has collapsed")
     max_mean_overlap: float = _f(0.005, POSITIVE, "refuse runs whose mean overlap ~ 1 / stiffness_level exceeds it")
-    max_inertial_number: float = _f(0.05, POSITIVE, "refuse faster shear: not quasi-static, walls cannot follow")
+    max_inertial_number: float = _f(0.01, POSITIVE, "refuse faster shear: not quasi-static, walls cannot follow")
     min_particles: int = _f(50, POSITIVE_INT, "refuse smaller samples: no representative volume")
 
 

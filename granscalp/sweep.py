@@ -52,6 +52,7 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
     others = [k for k in swept if k not in LABELS]
     # Readable labels for the PSD keys, and for at most two other swept keys (the hash tells runs apart).
     shown = {k: v for k, v in swept.items() if k in LABELS or (len(others) <= 2 and k in others)}
+    shown.pop("sample.seed", None)  # the seed closes every id anyway
     for key, value in shown.items():
         label = LABELS.get(key, key.split(".")[-1])
         text = f"{value:g}" if isinstance(value, float) else str(value)
