@@ -52,6 +52,7 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
                     "packing": info["packing"],
                     "shear_steps": info["shear_steps"],
                     "shear_steps_per_s": info["shear_steps"] / info["timings"]["shear_s"],
+                    "shear_time_s": info["timings"]["shear_s"],
                     "qp_star": attrs["summary"]["qp_star"],
                     "contact_vs_wall_gap": ((shear["p"] - shear["wall_p"]).abs() / shear["wall_p"]).mean(),
                     "lateral_stress_error": (shear["wall_sxx"] / spec.params["loading"]["confining_pressure"] - 1)
@@ -71,8 +72,9 @@ def accuracy() -> dict[str, pd.DataFrame]:
         ("timestep_safety", "engine.timestep_safety", [0.8, 0.5, 0.3], 0.5),
     ):
         table = pd.DataFrame(run_sequentially({**BASE, "sweep": {"grid": {key: values}}}, OUT / name))
-        ref = table.loc[table[key] == reference, "wall_time_s"].iloc[0]
-        table["time_ratio"] = table["wall_time_s"] / ref
+        # The runs share one compacted packing (the knobs are shear parameters): compare shear-stage times.
+        ref = table.loc[table[key] == reference, "shear_time_s"].iloc[0]
+        table["shear_time_ratio"] = table["shear_time_s"] / ref
         tables[f"accuracy_{name}"] = table
     return tables
 
