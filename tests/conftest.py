@@ -41,6 +41,17 @@ def sweep_summary(out: Path, *args: str, expect: int = 0):
     return pd.read_csv(out / "summary.csv")
 
 
+def snapshot_bytes(run_dir: Path) -> dict:
+    """Every array of every exported snapshot of a run, as bytes (for bitwise comparisons)."""
+    import numpy as np
+
+    out = {}
+    for path in sorted((run_dir / "snapshots").glob("*.npz")):
+        with np.load(path) as z:
+            out[path.name] = {k: z[k].tobytes() for k in z.files}
+    return out
+
+
 @pytest.fixture(scope="session")
 def yade_available() -> None:
     if shutil.which("yade") is None:

@@ -10,7 +10,7 @@ import pytest
 
 from granscalp import store
 
-from .conftest import SHORT, sweep_summary
+from .conftest import SHORT, snapshot_bytes, sweep_summary
 
 pytestmark = pytest.mark.slow
 
@@ -68,14 +68,6 @@ def test_rolling_resistance_raises_the_steady_shear_strength(tmp_path):
     assert rolling["qp_star"] - free["qp_star"] > 3 * noise, (free["qp_star"], rolling["qp_star"], noise)
 
 
-def snapshot_arrays(run_dir):
-    out = {}
-    for path in sorted((run_dir / "snapshots").glob("*.npz")):
-        with np.load(path) as z:
-            out[path.name] = {k: z[k].copy() for k in z.files}
-    return out
-
-
 def test_shear_sweep_compacts_once_and_reuse_is_bitwise_identical_to_fresh(tmp_path):
     shared = tmp_path / "shared"
     sweep(shared, *SHORT, "--set", "sweep.grid={material.friction: [0.3, 0.4]}", "--jobs", "1")
@@ -90,11 +82,11 @@ def test_shear_sweep_compacts_once_and_reuse_is_bitwise_identical_to_fresh(tmp_p
     (fresh_id,) = engine_info(fresh)
     assert engine_info(fresh)[fresh_id]["packing"] == "made"
     assert fresh_id == reused_id, "same parameters, same run id"
-    a, b = snapshot_arrays(shared / reused_id), snapshot_arrays(fresh / fresh_id)
+    a, b = snapshot_bytes(shared / reused_id), snapshot_bytes(fresh / fresh_id)
     assert a.keys() == b.keys()
     for name in a:
         for key in a[name]:
-            assert a[name][key].tobytes() == b[name][key].tobytes(), f"{name}:{key} differs"
+            assert a[name][key] == b[name][key], f"{name}:{key} differs"
     ra = store.read_table(shared / reused_id / "result.h5", "reduced")
     rb = store.read_table(fresh / fresh_id / "result.h5", "reduced")
     pd.testing.assert_frame_equal(ra, rb, check_exact=True)

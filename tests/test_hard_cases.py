@@ -11,7 +11,7 @@ import pytest
 
 from granscalp import campaign, config, guards, state, store, sweep
 
-from .conftest import SHORT, invoke, sweep_summary
+from .conftest import SHORT, invoke, snapshot_bytes, sweep_summary
 
 pytestmark = pytest.mark.slow
 
@@ -71,25 +71,17 @@ def test_a_refused_run_never_starts(tmp_path):
     assert "rigid-grain assumption" in state.read_status(run_dir)["reason"]
 
 
-def snapshots_bytes(run_dir):
-    out = {}
-    for path in sorted((run_dir / "snapshots").glob("*.npz")):
-        with np.load(path) as z:
-            out[path.name] = {k: z[k].tobytes() for k in z.files}
-    return out
-
-
 def test_same_seed_and_settings_give_bitwise_identical_exports(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     sweep_cmd(a, "--set", "sweep.grid.s=[0.6]")
     sweep_cmd(b, "--set", "sweep.grid.s=[0.6]")
     (run_a,) = [p.parent for p in a.glob("*/result.h5")]
     (run_b,) = [p.parent for p in b.glob("*/result.h5")]
-    assert snapshots_bytes(run_a) == snapshots_bytes(run_b)
+    assert snapshot_bytes(run_a) == snapshot_bytes(run_b)
     other = tmp_path / "other_seed"
     sweep_cmd(other, "--set", "sweep.grid.s=[0.6]", "--set", "sample.seed=2")
     (run_c,) = [p.parent for p in other.glob("*/result.h5")]
-    assert snapshots_bytes(run_c) != snapshots_bytes(run_a), "the check can fail"
+    assert snapshot_bytes(run_c) != snapshot_bytes(run_a), "the check can fail"
 
 
 def test_longdouble_agrees_with_double(tmp_path):
