@@ -39,7 +39,7 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
         reporter = progress.PlainReporter(period_s=1e9)
         reporter.started(1, 0)
         t0 = time.perf_counter()
-        final = launcher.run_local([spec], folder, build, 1, reporter)[spec.run_id]
+        final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
         row = {**spec.swept, "status": final["status"], "wall_time_s": time.perf_counter() - t0}
         if final["status"] == "completed":
             path = folder / spec.run_id / "result.h5"

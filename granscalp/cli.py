@@ -156,7 +156,6 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
             launcher.run_local(
                 [by_id[i] for i in todo_ids],
                 folder,
-                build,
                 jobs or cfg.execution.jobs,
                 reporter,
                 timeout_s=cfg.execution.timeout_s,
@@ -336,10 +335,9 @@ def run_one_cmd(folder: str, run_id: str) -> None:
 
     doc = campaign.read_resolved(Path(folder))
     spec = campaign.spec_of(doc, run_id)
-    build = engine.find_build(doc["yade"]["build"])
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     final = launcher.run_one(
-        spec, Path(folder), build, doc["execution"]["timeout_s"], threads=spec.params["engine"]["threads"]
+        spec, Path(folder), doc["execution"]["timeout_s"], threads=spec.params["engine"]["threads"]
     )
     click.echo(f"{run_id}: {final['status']} {final.get('reason', '')}")
     if final["status"] != "completed":

@@ -34,14 +34,12 @@ class Job:
     run_dir: Path
     process: object
     lock: object
+    build: engine.Build
     t0: float = field(default_factory=time.time)
 
 
-def start_run(spec: RunSpec, out: Path, build: engine.Build, threads: int) -> Job | None:
-    """Lock, prepare and start one run; None if another process holds its lock.
-
-    ``build`` is the campaign's; a run whose ``engine.build`` differs gets its own.
-    """
+def start_run(spec: RunSpec, out: Path, threads: int) -> Job | None:
+    """Lock, prepare and start one run with its ``engine.build``; None if another process holds its lock."""
     run_dir = Path(out) / spec.run_id
     lock = state.run_lock(run_dir)
     if lock is None:
@@ -57,7 +55,7 @@ def start_run(spec: RunSpec, out: Path, build: engine.Build, threads: int) -> Jo
     state.write_status(
         run_dir, status="running", started=time.time(), command=command, pid=process.pid, attempts=attempts
     )
-    return Job(spec, run_dir, process, lock)
+    return Job(spec, run_dir, process, lock, build)
 
 
 def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float, **extra) -> dict:
@@ -73,7 +71,19 @@ def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float
     )
 
 
-def conclude(job: Job, code: int, build: engine.Build) -> dict:
+def timed_out(job: Job, timeout_s: float | None) -> dict | None:
+    """If ``job`` ran past ``timeout_s``: stop it, mark the run failed and return its state; else None."""
+    elapsed = time.time() - job.t0
+    if timeout_s is None or elapsed <= timeout_s:
+        return None
+    engine.stop(job.process)
+    try:
+        return _failed(job, "failed", f"timeout after {timeout_s:g} s (execution.timeout_s)", None, elapsed)
+    finally:
+        job.lock.release()
+
+
+def conclude(job: Job, code: int) -> dict:
     """Turn a finished engine process into the run's final state (and its HDF5 when it succeeded)."""
     elapsed = time.time() - job.t0
     try:
@@ -89,7 +99,7 @@ def conclude(job: Job, code: int, build: engine.Build) -> dict:
         if code != 0:
             return _failed(job, "failed", f"engine exited with code {code}", code, elapsed)
         try:
-            summary = campaign.finalize_run(job.run_dir, job.spec, build, elapsed)
+            summary = campaign.finalize_run(job.run_dir, job.spec, job.build, elapsed)
         except (GranscalpError, OSError, ValueError, KeyError) as exc:
             return _failed(job, "failed", f"post-processing failed: {exc}", code, elapsed)
         return state.write_status(
@@ -111,7 +121,6 @@ def abandon(job: Job, reason: str) -> dict:
 def run_local(
     specs: list[RunSpec],
     out: Path,
-    build: engine.Build,
     jobs: int,
     reporter: Reporter,
     timeout_s: float | None = None,
@@ -126,7 +135,7 @@ def run_local(
         while queue or active:
             while queue and len(active) < jobs:
                 spec = queue.popleft()
-                job = start_run(spec, out, build, threads)
+                job = start_run(spec, out, threads)
                 if job is None:
                     final[spec.run_id] = {"status": "running", "reason": "another process holds this run"}
                     reporter.run_done(spec.run_id, final[spec.run_id])
@@ -136,23 +145,14 @@ def run_local(
             for run_id, job in list(active.items()):
                 code = job.process.poll()
                 if code is None:
-                    if timeout_s is not None and time.time() - job.t0 > timeout_s:
-                        engine.stop(job.process)
-                        final[run_id] = _failed(
-                            job,
-                            "failed",
-                            f"timeout after {timeout_s:g} s (execution.timeout_s)",
-                            None,
-                            time.time() - job.t0,
-                        )
-                        job.lock.release()
-                        del active[run_id]
-                        reporter.run_done(run_id, final[run_id])
-                    else:
+                    stopped = timed_out(job, timeout_s)
+                    if stopped is None:
                         reporter.run_update(run_id, engine.read_progress(job.run_dir))
-                    continue
+                        continue
+                    final[run_id] = stopped
+                else:
+                    final[run_id] = conclude(job, code)
                 del active[run_id]
-                final[run_id] = conclude(job, code, build)
                 reporter.run_done(run_id, final[run_id])
     finally:
         for job in active.values():
@@ -160,24 +160,20 @@ def run_local(
     return final
 
 
-def run_one(spec: RunSpec, out: Path, build: engine.Build, timeout_s: float | None, threads: int = 1) -> dict:
+def run_one(spec: RunSpec, out: Path, timeout_s: float | None, threads: int = 1) -> dict:
     """Run a single run to its end in this process (a Slurm task); return its final state."""
     if state.effective_state(Path(out) / spec.run_id) == "completed":
         return state.read_status(Path(out) / spec.run_id)
-    job = start_run(spec, out, build, threads)
+    job = start_run(spec, out, threads)
     if job is None:
         return {"status": "running", "reason": "another process holds this run"}
     try:
         while job.process.poll() is None:
-            if timeout_s is not None and time.time() - job.t0 > timeout_s:
-                engine.stop(job.process)
-                status = _failed(
-                    job, "failed", f"timeout after {timeout_s:g} s (execution.timeout_s)", None, time.time() - job.t0
-                )
-                job.lock.release()
-                return status
+            stopped = timed_out(job, timeout_s)
+            if stopped is not None:
+                return stopped
             time.sleep(0.5)
     except BaseException:
         abandon(job, "task stopped (signal)")
         raise
-    return conclude(job, job.process.returncode, build)
+    return conclude(job, job.process.returncode)

@@ -108,6 +108,9 @@ def test_longdouble_agrees_with_double(tmp_path):
     assert longdouble["solid_fraction_compacted"] == pytest.approx(double["solid_fraction_compacted"], abs=0.01)
     infos = {json.loads(p.read_text())["precision"] for p in out.glob("*/engine.json")}
     assert infos == {"PrecisionDouble", "PrecisionLongDouble"}
+    # Provenance names each run's own build, not the campaign's default.
+    builds = {store.read_attrs(p)["yade_build"]: store.read_attrs(p)["yade_precision"] for p in out.glob("*/result.h5")}
+    assert builds == {"double": "PrecisionDouble", "longdouble": "PrecisionLongDouble"}
 
 
 def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
