@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from . import fabric
+
 
 def stress_tensor(force: np.ndarray, branch: np.ndarray, area: float, thickness: float = 1.0) -> np.ndarray:
     """Symmetrized contact stress tensor (Pa).
@@ -57,7 +59,7 @@ def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
     wall_syy = 0.5 * (walls["f_top"] - walls["f_bottom"]) / (width * thickness)
     wall_p = 0.5 * (wall_sxx + wall_syy)
     wall_q = 0.5 * abs(wall_syy - wall_sxx)
-    grains = c[(c["wall"] == 0) & (c["fn"] > 0.0)]
+    grains = fabric.active_contacts(c)
     n_particles = len(bodies)
     p, q = 0.5 * (s1 + s2), 0.5 * (s1 - s2)
     return {
@@ -92,8 +94,6 @@ def reduce_snapshots(
     snapshots: list[dict], thickness: float = 1.0, exclude_floating: bool = False, n_bins: int = 36
 ) -> pd.DataFrame:
     """Per snapshot: :func:`snapshot_row` and the microstructure of ``fabric.snapshot_fabric``, in strain order."""
-    from . import fabric
-
     rows = []
     for snap in snapshots:
         row = snapshot_row(snap, thickness)
