@@ -42,7 +42,7 @@ test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real loc
 	$(BIN)/pytest
 
 lint: install  ## ruff on the package, the tests and the engine scripts
-	$(BIN)/ruff check granscalp tests yade_scripts benchmarks
+	$(BIN)/ruff check granscalp tests benchmarks
 	$(BIN)/ruff format --check granscalp tests benchmarks
 
 format: install

@@ -45,7 +45,7 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
             path = folder / spec.run_id / "result.h5"
             attrs = store.read_attrs(path)
             info = attrs["engine"]
-            shear = store.read_table(path, "reduced")
+            shear = store.read_table(path, "series")
             shear = shear[shear["stage"] == "shear"]
             row.update(
                 {
@@ -54,6 +54,7 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
                     "shear_steps_per_s": info["shear_steps"] / info["timings"]["shear_s"],
                     "shear_time_s": info["timings"]["shear_s"],
                     "qp_star": attrs["summary"]["qp_star"],
+                    "series_rows": len(shear),
                     "contact_vs_wall_gap": ((shear["p"] - shear["wall_p"]).abs() / shear["wall_p"]).mean(),
                     "lateral_stress_error": (shear["wall_sxx"] / spec.params["loading"]["confining_pressure"] - 1)
                     .abs()
@@ -282,7 +283,29 @@ def reduction(n_contacts: int = 100_000) -> dict[str, pd.DataFrame]:
     return {"reduction": pd.DataFrame(rows)}
 
 
-BENCHMARKS = {"accuracy": accuracy, "effects": effects, "reuse": reuse, "reduction": reduction}
+def series() -> dict[str, pd.DataFrame]:
+    """Cost of the dense stress series at N = 1000: history_period 100 (default) and 50 against a period so
+    long that one row a stage is recorded; each run makes its packing (only shear times are compared), the
+    baseline runs first and last."""
+    raw = {
+        **BASE,
+        "sample": {**BASE["sample"], "n_particles": 1000},
+        "loading": {"axial_strain": 0.05, "export_interval": 0.01, "steady_state_start": 0.02},
+        "compaction": {"max_steps": 2_000_000},
+    }
+    rows = []
+    for label, period in (("off", 10**9), ("100", 100), ("50", 50), ("off (again)", 10**9)):
+        folder = OUT / "series" / label.split()[0] / str(len(rows))
+        variant = {**raw, "engine": {"history_period": period}, "sweep": {"grid": {"s": [0.5]}}}
+        (row,) = run_sequentially(variant, folder)
+        rows.append({"history_period": label, **row})
+    table = pd.DataFrame(rows)
+    base = table.loc[table["history_period"].str.startswith("off"), "shear_time_s"].mean()
+    table["shear_time_ratio"] = table["shear_time_s"] / base
+    return {"series_cost": table}
+
+
+BENCHMARKS = {"accuracy": accuracy, "effects": effects, "reuse": reuse, "reduction": reduction, "series": series}
 
 
 def main(argv: list[str]) -> int:
@@ -294,11 +317,10 @@ def main(argv: list[str]) -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     for name in names:
         for title, table in BENCHMARKS[name]().items():
-            scene = (
-                "100,000 synthetic contacts"
-                if name == "reduction"
-                else (f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
-            )
+            scene = {
+                "reduction": "100,000 synthetic contacts",
+                "series": "1000 disks, s = 0.5, to 5 % axial strain",
+            }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
             with pd.option_context("display.width", 220, "display.max_columns", None):
                 print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))

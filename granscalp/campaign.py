@@ -23,10 +23,10 @@ import numpy as np
 import yaml
 
 from . import __version__, engine, psd, reduce, scene, store
-from .config import Analysis, Config, Guards
+from .config import Analysis, Config, Guards, normal_stiffness
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
-from .sweep import RunSpec, canonical_json
+from .sweep import RunSpec, params_hash
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
@@ -88,10 +88,11 @@ def campaign_section(out: Path, name: str, cls: type) -> dict:
 def engine_input(out: Path, spec: RunSpec) -> dict:
     """Everything the engine reads for ``spec``: parameters, diameters, scene, packing and guards."""
     diameters = diameters_for(spec.params)
-    key = scene.preparation_key(spec.params)
+    key = scene.preparation_key(spec.params, engine.script_hash())
     return {
         **spec.params,
         "diameters": [float(d) for d in diameters],
+        "kn": normal_stiffness(spec.params),
         "scene": scene.assemble(spec.params, float(diameters.mean()) / 2.0),
         "guards": campaign_section(out, "guards", Guards),
         "packing": {
@@ -129,6 +130,7 @@ def finalize_unstable(run_dir: Path, spec: RunSpec, wall_time_s: float) -> dict:
     """Keep an unstable run's diagnostic and what it exported in ``result.h5`` (no summary: not valid)."""
     diagnostic = json.loads((run_dir / "guard.json").read_text())
     snapshots = store.read_snapshots(run_dir)
+    tables = store.read_history(run_dir)[0] if (run_dir / "history.npz").is_file() else {}
     attrs = {
         "run_id": spec.run_id,
         "params": spec.params,
@@ -136,7 +138,7 @@ def finalize_unstable(run_dir: Path, spec: RunSpec, wall_time_s: float) -> dict:
         "guard": diagnostic,
         "wall_time_s": wall_time_s,
     }
-    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {})
+    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, tables)
     return diagnostic
 
 
@@ -145,12 +147,13 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     snapshots = store.read_snapshots(run_dir)
     if not snapshots:
         raise EngineError(f"run {spec.run_id}: expected snapshots in {run_dir / 'snapshots'}, got none")
-    tables = store.read_history(run_dir)
+    tables, history_meta = store.read_history(run_dir)
     engine_info = json.loads((run_dir / "engine.json").read_text())
     thickness = spec.params["sample"]["thickness"]
     analysis = campaign_section(run_dir.parent, "analysis", Analysis)
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
-    summary = reduce.steady_state(reduced, spec.params["loading"]["steady_state_start"])
+    dense = reduce.series(tables["history"], thickness)
+    summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"])
     s = spec.params["sample"]
     curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
@@ -167,9 +170,11 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
         "yade_build": build.name,
         "engine": engine_info,
         "host": platform.node(),
-        "params_hash": canonical_json(spec.params),
+        "params_hash": params_hash(spec.params),
+        "engine_script_sha256": engine.script_hash(),
+        "task_runs": history_meta["task_runs"],
         "summary": summary,
         "analysis": analysis,
     }
-    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {**tables, "reduced": reduced})
+    store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {**tables, "reduced": reduced, "series": dense})
     return summary

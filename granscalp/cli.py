@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import signal
 import sys
 from pathlib import Path
@@ -21,6 +22,8 @@ from . import __version__, campaign, config, engine, guards, psd, slurm, state, 
 from .errors import ConfigError, GranscalpError
 
 FORMATS = click.Choice(["table", "csv", "json"])
+#: Rows a dry run lists of a sweep larger than execution.confirm_above.
+DRY_RUN_ROWS = 10
 
 
 class OneLineErrors(click.Group):
@@ -93,14 +96,25 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
     from . import launcher, progress
 
     cfg = config.load(config_path, overrides)
-    runs = sweep.expand(cfg)
     folder = campaign.out_dir(cfg, out)
     backend = backend or cfg.execution.backend
-    if len(runs) > cfg.execution.confirm_above and not (yes or dry_run):
+    n_runs = sweep.count(cfg)  # from the lists' lengths: a huge sweep is refused before it is expanded
+    if n_runs > cfg.execution.confirm_above and not (yes or dry_run):
         raise ConfigError(
             f"sweep: expected at most {cfg.execution.confirm_above} runs without --yes "
-            f"(execution.confirm_above), got {len(runs)}; add --yes to run them all"
+            f"(execution.confirm_above), got {n_runs}; add --yes to run them all"
         )
+    if dry_run and n_runs > cfg.execution.confirm_above:
+        first = list(itertools.islice(sweep.iter_runs(cfg), DRY_RUN_ROWS))
+        click.echo(
+            f"{n_runs} runs in {folder} (more than execution.confirm_above = {cfg.execution.confirm_above}: "
+            f"the first {len(first)} shown, states not read; dry run: nothing written)"
+        )
+        _emit(
+            pd.DataFrame([{"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"]} for r in first]), "table"
+        )
+        return
+    runs = sweep.expand(cfg)
     if folder.exists() and not folder.is_dir():
         raise ConfigError(f"--out: expected a folder, got a file {folder}")
     by_id = {r.run_id: r for r in runs}

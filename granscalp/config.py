@@ -203,8 +203,8 @@ class Effects:
     energy_tracking: bool = _f(False, Flag(), "track energies in YADE (O.trackEnergy)")
     exports: list = _f(
         ("contacts", "bodies", "history"),
-        Subset(EXPORTS, ("contacts", "bodies")),
-        "tables written: contacts, bodies, velocities (body velocities), history (walls)",
+        Subset(EXPORTS, ("contacts", "bodies", "history")),
+        "tables written: contacts, bodies, velocities (body velocities), history (the dense stress series)",
     )
 
 
@@ -238,9 +238,13 @@ class Engine:
 
     build: str = _f("double", Choice(BUILDS), "YADE precision build")
     timestep_safety: float = _f(0.5, Number(lo=0.0, hi=1.0, lo_open=True), "GlobalStiffnessTimeStepper safety")
-    timestep_cap: float = _f(0.5, POSITIVE, "dt cap c in c sqrt(m_min / kn)")
+    timestep_cap: float = _f(
+        0.25, POSITIVE, "dt cap c in c sqrt(m_min / kn); 0.25: >= 28 % below the measured instability with the dashpot"
+    )
     control_period: int = _f(10, POSITIVE_INT, "steps between wall-force updates")
-    history_period: int = _f(100, POSITIVE_INT, "steps between wall history samples")
+    history_period: int = _f(
+        100, POSITIVE_INT, "steps between rows of the dense series (contact and wall stresses), every stage"
+    )
     threads: int = _f(1, POSITIVE_INT, "OpenMP threads per run")
     fixed_timestep: float | None = _f(
         None,
@@ -547,6 +551,18 @@ def _check_sweep(grid: Any, where: str) -> dict[str, list]:
     return normalized
 
 
+def normal_stiffness(params: dict) -> float:
+    """kn = stiffness_level p t (N/m) of a run's parameters: the one definition (the engine reads it from here)."""
+    return (
+        params["material"]["stiffness_level"] * params["loading"]["confining_pressure"] * params["sample"]["thickness"]
+    )
+
+
+def uses_6d_law(effects: dict) -> bool:
+    """Whether the effects need YADE's CohFrict law (rolling resistance or cohesion present)."""
+    return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
+
+
 def _effect_rows(cfg: Config) -> list[dict]:
     """Every combination of effect values the sweep can produce (for cross-key checks)."""
     import itertools
@@ -578,8 +594,7 @@ def _check_consistency(cfg: Config) -> None:
                 "compaction.friction: expected > 0 with effects.gravity (frictionless grains under gravity flow "
                 "against force-controlled walls and never come to rest), got 0"
             )
-        laws_6d = run["rolling_resistance"] is not None or run["cohesion"] is not None
-        if laws_6d and run["contact_damping"] is not None:
+        if uses_6d_law(run) and run["contact_damping"] is not None:
             raise ConfigError(
                 "effects.contact_damping: expected null with rolling_resistance or cohesion (YADE's CohFrict law has "
                 f"no viscous damper; use effects.global_damping), got {run['contact_damping']!r}"
@@ -589,6 +604,13 @@ def _check_consistency(cfg: Config) -> None:
                 "effects.global_damping: expected a damping > 0 when effects.contact_damping is null or 0 "
                 f"(else nothing dissipates and no packing comes to rest), got {run['global_damping']!r}"
             )
+    periods = grid.get("engine.history_period", [cfg.engine.history_period])
+    controls = grid.get("engine.control_period", [cfg.engine.control_period])
+    if min(periods) < max(controls):
+        raise ConfigError(
+            f"engine.history_period: expected at least engine.control_period ({max(controls)} steps: the "
+            f"controller records it), got {min(periods)}"
+        )
     if max(intervals) > min(strains) / 2:
         raise ConfigError(
             f"loading.export_interval: expected at most half of loading.axial_strain ({min(strains) / 2:g}), "

@@ -9,6 +9,7 @@ opens none.  The host never imports yade.
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import os
 import re
@@ -25,8 +26,23 @@ from .errors import EngineError
 LAUNCHERS = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
 #: Debian's ``yade`` package ships every precision build (there are no separate packages).
 PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150": "yade"}
-SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent.parent / "yade_scripts"))
+#: The scripts run inside YADE ship as package data (``granscalp/yade_scripts``).
+SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent / "yade_scripts"))
 SCRIPT_NAME = "biaxial.py"
+
+
+def script_path() -> Path:
+    """The engine script; an EngineError naming the path if the installation lacks it."""
+    path = SCRIPT_DIR / SCRIPT_NAME
+    if not path.is_file():
+        raise EngineError(f"engine script: expected {path} (package data of granscalp), got no such file")
+    return path
+
+
+@functools.cache
+def script_hash() -> str:
+    """SHA-256 (hex) of the engine script: part of a packing's key and of each run's provenance."""
+    return hashlib.sha256(script_path().read_bytes()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -73,7 +89,7 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
     run_dir.mkdir(parents=True, exist_ok=True)
     data = json.loads(json.dumps(engine_input))
     data["engine"]["module_path"] = build.module_path
-    shutil.copyfile(SCRIPT_DIR / SCRIPT_NAME, run_dir / SCRIPT_NAME)
+    shutil.copyfile(script_path(), run_dir / SCRIPT_NAME)
     tmp = run_dir / "params.json.tmp"
     tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(run_dir / "params.json")

@@ -13,7 +13,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from . import campaign, psd, state, store  # noqa: E402
+from . import campaign, fabric, psd, state, store  # noqa: E402
 
 
 def _save(fig, folder: Path, name: str) -> list[Path]:
@@ -72,10 +72,17 @@ def _shear_tables(runs):
         yield run, reduced[reduced["stage"] == "shear"], run["params"]["sample"]
 
 
+def _series_tables(runs):
+    """(run, its dense series' shear rows, its sample parameters) for every run."""
+    for run, path in runs:
+        dense = store.read_table(path, "series")
+        yield run, dense[dense["stage"] == "shear"], run["params"]["sample"]
+
+
 def qp_vs_strain(out: Path, runs) -> list[Path]:
-    """q/p against axial strain for every run (contact stress; wall stress dashed)."""
+    """q/p against axial strain for every run, from the dense series (contact stress; wall stress dashed)."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for _run, shear, s in _shear_tables(runs):
+    for _run, shear, s in _series_tables(runs):
         line = ax.plot(
             shear["strain"],
             shear["qp"],
@@ -158,9 +165,8 @@ def packing(out: Path, path: Path, key: str, name: str, title: str, forces: bool
     """A snapshot's disks (floating ones, with 0 or 1 contact, in white) or its normal-force network."""
     snap = store.read_snapshot_h5(path, key)
     bodies, c, w = snap["bodies"], snap["contacts"], snap["walls"]
-    grains = c[(c["wall"] == 0) & (c["fn"] > 0)]
-    counts = np.bincount(np.concatenate([grains["id1"], grains["id2"]]), minlength=int(bodies["id"].max()) + 1)
-    floating = counts[bodies["id"].to_numpy()] <= 1
+    grains = fabric.active_contacts(c)
+    floating = fabric.coordination(c, bodies["id"].to_numpy())["floating"]
     fig, ax = plt.subplots(figsize=(6, 6))
     colors = np.where(floating, "white", "0.55") if not forces else "0.92"
     patches = [Circle((x, y), r) for x, y, r in bodies[["x", "y", "r"]].to_numpy()]

@@ -40,11 +40,55 @@ def stress_tensor(force: np.ndarray, branch: np.ndarray, area: float, thickness:
 
 def principal(sigma: np.ndarray) -> tuple[float, float, float]:
     """Principal stresses sigma_1 >= sigma_2 (Pa) and the major direction theta_sigma (rad, in [0, pi))."""
-    sxx, syy, sxy = sigma[0, 0], sigma[1, 1], sigma[0, 1]
-    centre = 0.5 * (sxx + syy)
-    radius = float(np.hypot(0.5 * (sxx - syy), sxy))
+    s1, s2, theta = invariants(sigma[0, 0], sigma[1, 1], sigma[0, 1])[:3]
+    return float(s1), float(s2), float(theta)
+
+
+def invariants(sxx, syy, sxy) -> tuple:
+    """sigma_1, sigma_2 (Pa), theta_sigma (rad, [0, pi)), p, q (Pa) and q/p of 2D stress tensors (arrays or floats).
+
+    p = (sigma_1 + sigma_2) / 2 and q = (sigma_1 - sigma_2) / 2: the one definition tables and figures use.
+    """
+    sxx, syy, sxy = (np.asarray(v, dtype=float) for v in (sxx, syy, sxy))
+    p = 0.5 * (sxx + syy)
+    q = np.hypot(0.5 * (sxx - syy), sxy)
     theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy) % np.pi
-    return centre + radius, centre - radius, float(theta)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qp = np.where(p > 0, q / p, np.nan)
+    return p + q, p - q, theta, p, q, qp
+
+
+def wall_stresses(walls, thickness: float = 1.0) -> tuple:
+    """Boundary stresses sxx, syy (Pa, compression positive) from wall positions (m) and forces on walls (N).
+
+    ``walls`` maps x_left, x_right, y_bottom, y_top, f_left, f_right, f_bottom, f_top to floats or arrays.
+    """
+    width = np.asarray(walls["x_right"]) - np.asarray(walls["x_left"])
+    height = np.asarray(walls["y_top"]) - np.asarray(walls["y_bottom"])
+    sxx = 0.5 * (np.asarray(walls["f_right"]) - np.asarray(walls["f_left"])) / (height * thickness)
+    syy = 0.5 * (np.asarray(walls["f_top"]) - np.asarray(walls["f_bottom"])) / (width * thickness)
+    return sxx, syy
+
+
+def _stress_columns(sxx, syy, sxy, wall_sxx, wall_syy) -> dict:
+    s1, s2, theta, p, q, qp = invariants(sxx, syy, sxy)
+    _, _, _, wall_p, wall_q, wall_qp = invariants(wall_sxx, wall_syy, 0.0 * np.asarray(wall_sxx))
+    return {
+        "sxx": sxx,
+        "syy": syy,
+        "sxy": sxy,
+        "s1": s1,
+        "s2": s2,
+        "theta_sigma": theta,
+        "p": p,
+        "q": q,
+        "qp": qp,
+        "wall_sxx": wall_sxx,
+        "wall_syy": wall_syy,
+        "wall_p": wall_p,
+        "wall_q": wall_q,
+        "wall_qp": wall_qp,
+    }
 
 
 def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
@@ -54,32 +98,15 @@ def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
     height = walls["y_top"] - walls["y_bottom"]
     area = width * height
     sigma = stress_tensor(c[["fx", "fy"]].to_numpy(), c[["lx", "ly"]].to_numpy(), area, thickness)
-    s1, s2, theta = principal(sigma)
-    wall_sxx = 0.5 * (walls["f_right"] - walls["f_left"]) / (height * thickness)
-    wall_syy = 0.5 * (walls["f_top"] - walls["f_bottom"]) / (width * thickness)
-    wall_p = 0.5 * (wall_sxx + wall_syy)
-    wall_q = 0.5 * abs(wall_syy - wall_sxx)
+    wall_sxx, wall_syy = wall_stresses(walls, thickness)
+    columns = _stress_columns(sigma[0, 0], sigma[1, 1], sigma[0, 1], wall_sxx, wall_syy)
     grains = fabric.active_contacts(c)
     n_particles = len(bodies)
-    p, q = 0.5 * (s1 + s2), 0.5 * (s1 - s2)
     return {
         "strain": snap["strain"],
         "stage": snap["stage"],
         "step": snap["step"],
-        "sxx": sigma[0, 0],
-        "syy": sigma[1, 1],
-        "sxy": sigma[0, 1],
-        "s1": s1,
-        "s2": s2,
-        "theta_sigma": theta,
-        "p": p,
-        "q": q,
-        "qp": q / p if p > 0 else np.nan,
-        "wall_sxx": wall_sxx,
-        "wall_syy": wall_syy,
-        "wall_p": wall_p,
-        "wall_q": wall_q,
-        "wall_qp": wall_q / wall_p if wall_p > 0 else np.nan,
+        **{k: float(v) for k, v in columns.items()},
         "solid_fraction": float(np.pi * np.sum(bodies["r"].to_numpy() ** 2) / area),
         "coordination": 2.0 * len(grains) / n_particles if n_particles else np.nan,
         "n_contacts": len(grains),
@@ -88,6 +115,26 @@ def snapshot_row(snap: dict, thickness: float = 1.0) -> dict:
         "width": width,
         "height": height,
     }
+
+
+def series(history: pd.DataFrame, thickness: float = 1.0) -> pd.DataFrame:
+    """The dense stress series: the engine's contact stress and the wall stresses, every history row.
+
+    Parameters
+    ----------
+    history
+        The engine's history table (``store.read_history``): stage, step, strain, walls (m, N), sxx, syy, sxy (Pa).
+    thickness
+        Disk thickness t (m).
+    """
+    wall_sxx, wall_syy = wall_stresses(history, thickness)
+    columns = _stress_columns(
+        history["sxx"].to_numpy(), history["syy"].to_numpy(), history["sxy"].to_numpy(), wall_sxx, wall_syy
+    )
+    frame = pd.DataFrame({k: history[k] for k in ("stage", "step", "stage_step", "time", "strain")})
+    for key, values in columns.items():
+        frame[key] = values
+    return frame
 
 
 def reduce_snapshots(
@@ -131,47 +178,102 @@ def mean_sem(values: np.ndarray) -> tuple[float, float]:
     return float(values.mean()), float(values.std(ddof=1) / np.sqrt(values.size))
 
 
-def steady_state(reduced: pd.DataFrame, start_strain: float) -> dict:
-    """Peak q/p over the shear, and steady-state means with standard errors.
+#: Batches of the batch-means standard error of a dense series' window mean.
+N_BATCHES = 16
+
+
+def batch_mean_sem(values: np.ndarray, n_batches: int = N_BATCHES) -> tuple[float, float]:
+    """Mean of a correlated series and its standard error by batch means (nan with fewer than 2 rows a batch).
+
+    The series is cut into ``n_batches`` contiguous batches; the batch means are treated as independent,
+    which holds when a batch is much longer than the series' correlation (a batch of the demo's window is
+    ~0.01 axial strain, ~30 breathing periods).
+    """
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size < 2 * n_batches:
+        return mean_sem(values)
+    batches = np.array_split(values, n_batches)
+    return float(values.mean()), float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(n_batches))
+
+
+def standing_wave(window: pd.DataFrame) -> dict:
+    """Period (steps) and relative amplitude of the oscillation of the driven walls' stress in a window.
+
+    The vertical wall stress over its window mean, less a linear trend; the period is that of the highest
+    peak of its periodogram among periods shorter than an eighth of the window (longer ones are the slow
+    drift of the shear, not the wave), the amplitude is
+    sqrt(2) times its rms (a sine's amplitude).  ``contact_rms`` is the same rms for the contact syy.
+    """
+    if len(window) < 16:
+        return {"wave_period_steps": np.nan, "wave_amplitude": np.nan, "contact_syy_rms": np.nan}
+    steps = window["step"].to_numpy(dtype=float)
+
+    def relative(values):
+        values = np.asarray(values, dtype=float)
+        x = values / values.mean() - 1.0
+        return x - np.polyval(np.polyfit(steps - steps[0], x, 1), steps - steps[0])
+
+    wall = relative(window["wall_syy"])
+    spacing = float(np.median(np.diff(steps)))
+    power = np.abs(np.fft.rfft(wall)) ** 2
+    k = 8 + int(np.argmax(power[8:]))
+    period = len(wall) * spacing / k
+    return {
+        "wave_period_steps": period,
+        "wave_amplitude": float(np.sqrt(2.0) * wall.std()),
+        "contact_syy_rms": float(relative(window["syy"]).std()),
+        "series_points_per_period": period / spacing,
+    }
+
+
+def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float) -> dict:
+    """Peak and steady-state q/p from the dense series; steady-state fabric from the snapshots.
 
     Parameters
     ----------
     reduced
-        Table from :func:`reduce_snapshots`.
+        Snapshot table from :func:`reduce_snapshots`.
+    dense
+        Dense series from :func:`series`.
     start_strain
         Axial strain where the steady window begins (the window runs to the end).
+
+    The contact-vs-wall comparison averages both over the same rows of the dense series (whole breathing
+    periods, many of them): ``p_gap_steady``, ``q_gap_steady``; ``stress_gap_max`` and ``stress_gap_rms``
+    are the instantaneous gaps on p in the window, which the sample's standing wave dominates.
     """
-    shear = reduced[reduced["stage"] == "shear"]
+    shear = dense[dense["stage"] == "shear"]
     window = shear[shear["strain"] >= start_strain - 1e-9]
+    snaps = reduced[(reduced["stage"] == "shear") & (reduced["strain"] >= start_strain - 1e-9)]
     out: dict = {
         "qp_peak": float(shear["qp"].max()) if len(shear) else float("nan"),
         "strain_at_peak": float(shear.loc[shear["qp"].idxmax(), "strain"]) if len(shear) else float("nan"),
-        "n_steady": len(window),
+        "n_steady": len(snaps),
+        "n_series_steady": len(window),
     }
-    columns = [
-        ("qp", "qp_star"),
-        ("wall_qp", "wall_qp_star"),
-        ("solid_fraction", "solid_fraction"),
-        ("coordination", "coordination"),
-        ("p", "p_star"),
-        ("wall_sxx", "lateral_stress"),
-    ]
-    columns += [(c, c) for c in FABRIC_COLUMNS if c in window]
-    for col, name in columns:
-        out[name], out[name + "_sem"] = mean_sem(window[col].to_numpy())
-    if "qp_fabric" in window and len(window):
-        # Eq. 6 in the steady state: relative gap of the window means.
-        out["eq6_gap_steady"] = float(window["qp_fabric"].mean() / window["qp"].mean() - 1.0)
+    for col, name in (("qp", "qp_star"), ("wall_qp", "wall_qp_star"), ("p", "p_star"), ("wall_sxx", "lateral_stress")):
+        out[name], out[name + "_sem"] = batch_mean_sem(window[col].to_numpy())
+    out["qp_star_snapshots"], out["qp_star_snapshots_sem"] = mean_sem(snaps["qp"].to_numpy())
+    for col in ("solid_fraction", "coordination", *FABRIC_COLUMNS):
+        if col in snaps:
+            out[col], out[col + "_sem"] = mean_sem(snaps[col].to_numpy())
+    if "qp_fabric" in snaps and len(snaps):
+        # Eq. 6 in the steady state: relative gap of the window means (both from the snapshots).
+        out["eq6_gap_steady"] = float(snaps["qp_fabric"].mean() / snaps["qp"].mean() - 1.0)
     compacted = reduced[reduced["stage"] == "compaction"]
     if len(compacted):
         out["solid_fraction_compacted"] = float(compacted["solid_fraction"].iloc[-1])
         out["coordination_compacted"] = float(compacted["coordination"].iloc[-1])
-    # Contact vs wall stress.  Instantaneous: worst relative gap on p over the shear (inertia of
-    # the sample's weakly damped elastic modes shows here).  Steady: gaps of the window means.
-    gap = np.abs(shear["p"] - shear["wall_p"]) / shear["wall_p"]
-    out["stress_gap_max"] = float(gap.max()) if len(gap) else float("nan")
-    out["stress_gap_mean"] = float(gap.mean()) if len(gap) else float("nan")
     if len(window):
+        gap = (window["p"] - window["wall_p"]) / window["wall_p"]
+        out["stress_gap_max"] = float(np.abs(gap).max())
+        out["stress_gap_rms"] = float(np.sqrt(np.mean(gap**2)))
         out["p_gap_steady"] = float(window["p"].mean() / window["wall_p"].mean() - 1.0)
         out["q_gap_steady"] = float(window["q"].mean() / window["wall_q"].mean() - 1.0)
+        # Component by component: the walls' q leaves out the boundary's shear stress (a frictionless wall
+        # carries none on average, but its contact forces can sit off centre), the normal components do not.
+        out["sxx_gap_steady"] = float(window["sxx"].mean() / window["wall_sxx"].mean() - 1.0)
+        out["syy_gap_steady"] = float(window["syy"].mean() / window["wall_syy"].mean() - 1.0)
+    out.update(standing_wave(window))
     return out

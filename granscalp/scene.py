@@ -27,9 +27,11 @@ kn at the mean radius, so stiffness then grows with size.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
+
+from .config import normal_stiffness, uses_6d_law
+from .sweep import params_hash
 
 #: Parameters that only the shear stage reads: sweeping them reuses the packing.
 SHEAR_ONLY = {
@@ -40,23 +42,21 @@ SHEAR_ONLY = {
 }
 
 
-def preparation_key(params: dict) -> str:
-    """Content address of a run's compacted packing: a hash of every parameter the preparation reads."""
+def preparation_key(params: dict, script_sha256: str) -> str:
+    """Content address of a run's compacted packing: a hash of every parameter the preparation reads and of the
+    engine script that makes it (an edited script makes new packings)."""
     prep = {
         section: {k: v for k, v in values.items() if k not in SHEAR_ONLY.get(section, set())}
         for section, values in params.items()
         if section in ("sample", "material", "effects", "compaction", "loading", "engine")
     }
     prep["compaction"].pop("reuse", None)
-    return hashlib.sha256(json.dumps(prep, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
+    prep["engine_script_sha256"] = script_sha256
+    return params_hash(prep)[:16]
 
 
 def _cls(name: str, **args) -> dict:
     return {"class": name, "args": args}
-
-
-def uses_6d_law(effects: dict) -> bool:
-    return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
 
 
 def materials(params: dict, mean_radius: float) -> dict:
@@ -66,8 +66,7 @@ def materials(params: dict, mean_radius: float) -> dict:
     grain_friction = math.atan(params["compaction"]["friction"])
     wall_friction = math.atan(effects["wall_friction"])
     if uses_6d_law(effects):
-        kn = params["material"]["stiffness_level"] * params["loading"]["confining_pressure"] * sample["thickness"]
-        young = kn / mean_radius
+        young = normal_stiffness(params) / mean_radius
         cohesion = effects["cohesion"]
         common = {
             "density": density,
@@ -93,7 +92,7 @@ def materials(params: dict, mean_radius: float) -> dict:
 def engines(params: dict) -> list[dict]:
     """The engine list, functors included, as data."""
     effects, material = params["effects"], params["material"]
-    kn = material["stiffness_level"] * params["loading"]["confining_pressure"] * params["sample"]["thickness"]
+    kn = normal_stiffness(params)
     if uses_6d_law(effects):
         geoms = [_cls("Ig2_Sphere_Sphere_ScGeom6D"), _cls("Ig2_Wall_Sphere_ScGeom")]
         physics = [

@@ -8,14 +8,16 @@ x1, y1, x2, y2 centres (m); for a wall, the contact point stands for it
 r1, r2         radii (m); 0 for a wall
 nx, ny         unit contact normal, from body 1 to body 2
 lx, ly         branch vector x2 - x1 (m)
-fx, fy         total contact force on body 2 (N): normal + viscous + tangential
+fx, fy         contact force on body 2 (N) as the law applied it: normal (its viscous part
+               included) + tangential
 fn             normal force f . n (N), > 0 in compression
 ft             tangential force f . t (N), t = (-ny, nx)
 overlap        penetration depth (m)
 wall           1 for a grain-wall contact, else 0
 =============  ==============================================================
 
-Body table: id, x, y, r (m), vx, vy (m/s), wz (rad/s).
+Body table: id, x, y, r (m), vx, vy (m/s), wz (rad/s), fx, fy (N: YADE's total force on the body, from its
+force container: the independent check of the exported contact forces).
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pandas as pd
+
+from .errors import EngineError
 
 N_WALLS = 4
 CONTACT_COLUMNS = [
@@ -49,22 +53,52 @@ CONTACT_COLUMNS = [
     "overlap",
     "wall",
 ]
-BODY_COLUMNS = ["id", "x", "y", "r", "vx", "vy", "wz"]
+BODY_COLUMNS = ["id", "x", "y", "r", "vx", "vy", "wz", "fx", "fy"]
 STAGES = ("placement", "compaction", "shear", "deposition")
 
 
-def contacts_frame(raw: np.ndarray) -> pd.DataFrame:
-    """Contact table from the engine's raw contact array (see module doc)."""
-    raw = np.asarray(raw, dtype=float).reshape(-1, 17)
-    id1, id2 = raw[:, 0], raw[:, 1]
-    x1, x2 = raw[:, 2:4].copy(), raw[:, 4:6].copy()
-    normal = raw[:, 8:10]
-    point = raw[:, 10:12]
-    f_normal, f_tangent = raw[:, 12:14], raw[:, 14:16]
+#: What the host reads from the engine's files, by name (``yade_scripts/biaxial.py`` names its columns).
+ENGINE_CONTACT_COLUMNS = (
+    "id1", "id2", "x1", "y1", "x2", "y2", "r1", "r2", "nx", "ny", "cx", "cy", "fnx", "fny", "ftx", "fty", "overlap",
+)  # fmt: skip
+ENGINE_WALL_COLUMNS = ("position", "force")
+EXPORT_FORMAT = 2
+
+
+def _named(z, name: str, required: tuple[str, ...], path: Path) -> dict[str, np.ndarray]:
+    """The columns of table ``name`` of an engine file, by name; a one-line error naming the file if any is missing."""
+    if name not in z or f"{name}_columns" not in z:
+        raise EngineError(f"{path}: expected a table '{name}' with its column names, got none")
+    columns = [str(c) for c in z[f"{name}_columns"]]
+    data = np.asarray(z[name], dtype=float)
+    if data.ndim != 2 or data.shape[1] != len(columns):
+        raise EngineError(f"{path}: expected {len(columns)} columns in table '{name}', got shape {data.shape}")
+    missing = [c for c in required if c not in columns]
+    if missing:
+        raise EngineError(f"{path}: expected columns {', '.join(missing)} in table '{name}', got {', '.join(columns)}")
+    return {c: data[:, columns.index(c)] for c in columns}
+
+
+def _meta(z, path: Path) -> dict:
+    if "meta" not in z:
+        raise EngineError(f"{path}: expected a 'meta' record, got none (an engine file of another version?)")
+    meta = json.loads(str(z["meta"]))
+    if meta.get("format") != EXPORT_FORMAT:
+        raise EngineError(f"{path}: expected export format {EXPORT_FORMAT}, got {meta.get('format')!r}")
+    return meta
+
+
+def contacts_frame(raw: dict[str, np.ndarray]) -> pd.DataFrame:
+    """Contact table (see module doc) from the engine's named contact columns."""
+    id1, id2 = raw["id1"], raw["id2"]
+    x1 = np.column_stack([raw["x1"], raw["y1"]])
+    x2 = np.column_stack([raw["x2"], raw["y2"]])
+    normal = np.column_stack([raw["nx"], raw["ny"]])
+    point = np.column_stack([raw["cx"], raw["cy"]])
     wall1, wall2 = id1 < N_WALLS, id2 < N_WALLS
     x1[wall1] = point[wall1]
     x2[wall2] = point[wall2]
-    force = f_normal + f_tangent
+    force = np.column_stack([raw["fnx"] + raw["ftx"], raw["fny"] + raw["fty"]])
     tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
     branch = x2 - x1
     table = {
@@ -74,8 +108,8 @@ def contacts_frame(raw: np.ndarray) -> pd.DataFrame:
         "y1": x1[:, 1],
         "x2": x2[:, 0],
         "y2": x2[:, 1],
-        "r1": raw[:, 6],
-        "r2": raw[:, 7],
+        "r1": raw["r1"],
+        "r2": raw["r2"],
         "nx": normal[:, 0],
         "ny": normal[:, 1],
         "lx": branch[:, 0],
@@ -84,42 +118,39 @@ def contacts_frame(raw: np.ndarray) -> pd.DataFrame:
         "fy": force[:, 1],
         "fn": np.einsum("ij,ij->i", force, normal),
         "ft": np.einsum("ij,ij->i", force, tangent),
-        "overlap": raw[:, 16],
+        "overlap": raw["overlap"],
         "wall": (wall1 | wall2).astype(np.int64),
     }
     return pd.DataFrame(table, columns=CONTACT_COLUMNS)
 
 
-def bodies_frame(raw: np.ndarray) -> pd.DataFrame:
-    frame = pd.DataFrame(np.asarray(raw, dtype=float).reshape(-1, 7), columns=BODY_COLUMNS)
-    frame["id"] = frame["id"].astype(np.int64)
-    return frame
-
-
 def read_snapshot(path: Path) -> dict:
-    """One exported snapshot as {'contacts', 'bodies', 'walls', 'strain', 'step', 'time', 'stage'}."""
+    """One exported snapshot as {'contacts', 'bodies', 'walls', 'strain', 'step', 'time', 'stage', 'stress_yade'}."""
+    path = Path(path)
     with np.load(path) as z:
-        meta = z["meta"]
-        walls = z["walls"]
-        return {
-            "contacts": contacts_frame(z["contacts"]),
-            "bodies": bodies_frame(z["bodies"]),
-            "walls": {
-                "x_left": walls[0, 0],
-                "x_right": walls[1, 0],
-                "y_bottom": walls[2, 0],
-                "y_top": walls[3, 0],
-                "f_left": walls[0, 1],
-                "f_right": walls[1, 1],
-                "f_bottom": walls[2, 1],
-                "f_top": walls[3, 1],
-            },
-            "index": int(meta[0]),
-            "step": int(meta[1]),
-            "time": float(meta[2]),
-            "strain": float(meta[3]),
-            "stage": STAGES[int(meta[4])],
-        }
+        meta = _meta(z, path)
+        contacts = contacts_frame(_named(z, "contacts", ENGINE_CONTACT_COLUMNS, path))
+        bodies = pd.DataFrame(_named(z, "bodies", tuple(BODY_COLUMNS), path), columns=BODY_COLUMNS)
+        walls = _named(z, "walls", ENGINE_WALL_COLUMNS, path)
+    if len(walls["position"]) != N_WALLS:
+        raise EngineError(f"{path}: expected {N_WALLS} rows in table 'walls', got {len(walls['position'])}")
+    bodies["id"] = bodies["id"].astype(np.int64)
+    names = ("left", "right", "bottom", "top")
+    positions = ("x_left", "x_right", "y_bottom", "y_top")
+    return {
+        "contacts": contacts,
+        "bodies": bodies,
+        "walls": {
+            **{pos: float(walls["position"][k]) for k, pos in enumerate(positions)},
+            **{f"f_{name}": float(walls["force"][k]) for k, name in enumerate(names)},
+        },
+        "index": int(meta["index"]),
+        "step": int(meta["step"]),
+        "time": float(meta["time"]),
+        "strain": float(meta["strain"]),
+        "stage": str(meta["stage"]),
+        "stress_yade": [float(v) for v in meta["stress_yade"]],
+    }
 
 
 def read_snapshots(run_dir: Path) -> list[dict]:
@@ -127,10 +158,14 @@ def read_snapshots(run_dir: Path) -> list[dict]:
     return [read_snapshot(p) for p in sorted((run_dir / "snapshots").glob("snap_*.npz"))]
 
 
+#: The dense series (one row every ``engine.history_period`` steps of every stage); see the engine script.
 HISTORY_COLUMNS = [
+    "stage",
     "step",
+    "stage_step",
     "time",
     "strain",
+    "dt",
     "x_left",
     "x_right",
     "y_bottom",
@@ -139,17 +174,34 @@ HISTORY_COLUMNS = [
     "f_right",
     "f_bottom",
     "f_top",
+    "sxx",
+    "syy",
+    "sxy",
+    "n_contacts",
+    "kinetic",
 ]
 
 
-def read_history(run_dir: Path) -> dict[str, pd.DataFrame]:
-    """The run's wall history and, when the scene tracked energy, its energy table (J)."""
-    with np.load(run_dir / "history.npz") as z:
-        tables = {"history": pd.DataFrame(z["history"].reshape(-1, len(HISTORY_COLUMNS)), columns=HISTORY_COLUMNS)}
-        names = [str(n) for n in z["energy_names"]] if "energy_names" in z else []
-        if names:
-            tables["energy"] = pd.DataFrame(z["energy"].reshape(-1, len(names)), columns=names)
-    return tables
+def read_history(run_dir: Path) -> tuple[dict[str, pd.DataFrame], dict]:
+    """The run's dense series and, when the scene tracked energy, its energy table (J); and the file's meta.
+
+    Stage codes become names (from the file's own list of stages).
+    """
+    path = Path(run_dir) / "history.npz"
+    with np.load(path) as z:
+        meta = _meta(z, path)
+        history = pd.DataFrame(_named(z, "history", tuple(HISTORY_COLUMNS), path), columns=HISTORY_COLUMNS)
+        energy = _named(z, "energy", (), path)
+    stages = meta["stages"]
+    history["stage"] = [stages[int(v)] for v in history["stage"]]
+    for col in ("step", "stage_step", "n_contacts"):
+        history[col] = history[col].astype(np.int64)
+    tables = {"history": history}
+    if energy:
+        frame = pd.DataFrame(energy)
+        frame["stage"] = [stages[int(v)] for v in frame.pop("stage")]
+        tables["energy"] = frame
+    return tables, meta
 
 
 def _write_frame(group: h5py.Group, name: str, frame: pd.DataFrame) -> None:
@@ -163,7 +215,7 @@ def _write_frame(group: h5py.Group, name: str, frame: pd.DataFrame) -> None:
 def _read_frame(dset: h5py.Dataset) -> pd.DataFrame:
     columns = json.loads(dset.attrs["columns"])
     frame = pd.DataFrame(dset[()], columns=columns)
-    for col in ("id", "id1", "id2", "wall", "step", "index"):
+    for col in ("id", "id1", "id2", "wall", "step", "index", "stage_step", "n_contacts"):
         if col in frame:
             frame[col] = frame[col].astype(np.int64)
     if "stage" in frame:
@@ -186,6 +238,7 @@ def write_run(path: Path, attrs: dict, snapshots: list[dict], tables: dict[str, 
             for key in ("strain", "step", "time", "stage"):
                 g.attrs[key] = snap[key]
             g.attrs["walls"] = json.dumps({k: float(v) for k, v in snap["walls"].items()})
+            g.attrs["stress_yade"] = json.dumps(snap.get("stress_yade"))
             _write_frame(g, "contacts", snap["contacts"])
             _write_frame(g, "bodies", snap["bodies"])
         for name, frame in tables.items():
@@ -231,4 +284,5 @@ def read_snapshot_h5(path: Path, key: str) -> dict:
             "strain": float(g.attrs["strain"]),
             "stage": str(g.attrs["stage"]),
             "step": int(g.attrs["step"]),
+            "stress_yade": json.loads(g.attrs["stress_yade"]) if "stress_yade" in g.attrs else None,
         }

@@ -11,6 +11,8 @@ import copy
 import hashlib
 import itertools
 import json
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,9 +47,14 @@ def canonical_json(data: Any) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"), default=float)
 
 
+def params_hash(data: Any) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``data``: the one content hash of parameters."""
+    return hashlib.sha256(canonical_json(data).encode()).hexdigest()
+
+
 def run_id(params: dict, swept: dict[str, Any]) -> str:
     """Deterministic id: readable swept values plus a hash of all parameters."""
-    digest = hashlib.sha256(canonical_json(params).encode()).hexdigest()[:10]
+    digest = params_hash(params)[:10]
     parts = []
     others = [k for k in swept if k not in LABELS]
     # Readable labels for the PSD keys, and for at most two other swept keys (the hash tells runs apart).
@@ -59,6 +66,34 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
         parts.append(f"{label}{text}")
     parts.append(f"seed{params['sample']['seed']}")
     return "_".join(parts) + "-" + digest
+
+
+def count(cfg: Config) -> int:
+    """Number of runs of the sweep, from the lengths of its lists (nothing expanded)."""
+    n = math.prod(len(v) for v in cfg.sweep.grid.values())
+    if cfg.sweep.zip:
+        n *= len(next(iter(cfg.sweep.zip.values())))
+    return n * cfg.sweep.replicates
+
+
+def iter_runs(cfg: Config) -> Iterator[RunSpec]:
+    """The runs one at a time, in the order of :func:`expand` (for a look at the first rows of a huge sweep)."""
+    base = cfg.base_run()
+    keys = list(cfg.sweep.grid) + list(cfg.sweep.zip)
+    zipped = list(zip(*cfg.sweep.zip.values())) or [()]
+    for grid_combo, zip_combo in itertools.product(itertools.product(*cfg.sweep.grid.values()), zipped):
+        combo = grid_combo + zip_combo
+        for replicate in range(cfg.sweep.replicates):
+            params = copy.deepcopy(base)
+            swept = {}
+            for dotted, value in zip(keys, combo):
+                section, name = dotted.split(".")
+                params[section][name] = value
+                swept[dotted] = value
+            params["sample"]["seed"] = int(params["sample"]["seed"]) + replicate
+            # Types as the config check made them (ints stay ints, floats floats).
+            params = json.loads(canonical_json(params))
+            yield RunSpec(run_id(params, swept), params, swept, replicate)
 
 
 def expand(cfg: Config) -> list[RunSpec]:
@@ -74,23 +109,7 @@ def expand(cfg: Config) -> list[RunSpec]:
     list of RunSpec
         In grid order (first key slowest), replicates innermost.
     """
-    base = cfg.base_run()
-    keys = list(cfg.sweep.grid) + list(cfg.sweep.zip)
-    zipped = list(zip(*cfg.sweep.zip.values())) or [()]
-    runs = []
-    for grid_combo, zip_combo in itertools.product(itertools.product(*cfg.sweep.grid.values()), zipped):
-        combo = grid_combo + zip_combo
-        for replicate in range(cfg.sweep.replicates):
-            params = copy.deepcopy(base)
-            swept = {}
-            for dotted, value in zip(keys, combo):
-                section, name = dotted.split(".")
-                params[section][name] = value
-                swept[dotted] = value
-            params["sample"]["seed"] = int(params["sample"]["seed"]) + replicate
-            # Types as the config check made them (ints stay ints, floats floats).
-            params = json.loads(canonical_json(params))
-            runs.append(RunSpec(run_id(params, swept), params, swept, replicate))
+    runs = list(iter_runs(cfg))
     ids = [r.run_id for r in runs]
     assert len(set(ids)) == len(ids), "duplicate run ids"
     return runs

@@ -104,7 +104,7 @@ def test_floating_particles_and_coordination():
     for a, b in ((4, 5), (5, 6), (6, 7), (7, 8), (5, 7)):
         raw.append([a, b, 0, 0, 1, 0, 0.5, 0.5, 1, 0, 0.5, 0, 10.0, 0, 0, 0, 1e-6])
     raw.append([0, 4, 0, 0, 1, 0, 0, 0.5, 1, 0, 0, 0, 10.0, 0, 0, 0, 1e-6])  # wall contact of body 4
-    contacts = store.contacts_frame(np.array(raw))
+    contacts = store.contacts_frame(dict(zip(store.ENGINE_CONTACT_COLUMNS, np.array(raw, dtype=float).T)))
     z = fabric.coordination(contacts, np.arange(4, 10))
     assert z["z"] == pytest.approx(2 * 5 / 6)
     assert z["floating"].tolist() == [False, False, False, False, True, True]

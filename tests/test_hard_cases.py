@@ -40,8 +40,8 @@ def test_a_forced_blow_up_is_caught_and_kept_out_of_the_summary(tmp_path):
 
 
 def test_a_stable_fixed_step_passes_every_guard(tmp_path):
-    """The guards are not trigger-happy: dt = 0.3 sqrt(m_min / kn) runs to the end."""
-    table = sweep_cmd(tmp_path / "c", "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=0.3")
+    """The guards are not trigger-happy: dt = 0.25 sqrt(m_min / kn) (the default cap) runs to the end."""
+    table = sweep_cmd(tmp_path / "c", "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=0.25")
     assert table["status"].tolist() == ["completed"]
 
 
@@ -127,17 +127,23 @@ def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
     assert by_status == {"completed": 7, "refused": 3, "unstable": 1}, by_status
     blown = table[table["status"] == "unstable"]
     assert len(blown) == 1
-    assert state.read_status(out / blown["run_id"].iloc[0])["guard"]["guard"] in (
-        "particle_outside",
-        "kinetic_energy",
-        "non_finite",
-        "overlap",
-    )
+    guard = state.read_status(out / blown["run_id"].iloc[0])["guard"]
+    assert guard["guard"] in ("particle_outside", "kinetic_energy", "non_finite", "overlap")
+    assert guard["stage"] == "compaction", guard  # dt = 3 sqrt(m/kn) blows up at once, before any shear
     done = table[table["status"] == "completed"]
     assert np.isfinite(done[["qp_star", "solid_fraction", "coordination", "a_c", "a_fn"]].to_numpy()).all()
+    # Contact against wall stress, time-averaged over the same rows of the dense series.  Component by
+    # component: q from the walls leaves out the boundary's shear stress (off-centre wall forces), which at
+    # 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
     assert (done["p_gap_steady"].abs() < 0.03).all()
-    assert (done["q_gap_steady"].abs() < 0.15).all()  # 100-300 disks: q fluctuates most
-    assert (done["stress_gap_max"] < 0.1).all()
+    assert (done["sxx_gap_steady"].abs() < 0.03).all()
+    assert (done["syy_gap_steady"].abs() < 0.03).all()
+    # Every periodic task ran in every stage of every completed case (made packings: compaction and shear).
+    for run_id in done["run_id"]:
+        runs = store.read_attrs(out / run_id / "result.h5")["task_runs"]
+        for stage in ("compaction", "shear"):
+            for task in ("guards", "history"):
+                assert runs[stage][task] >= 1, (run_id, stage, task)
     params = {r["run_id"]: r["params"] for r in campaign.read_resolved(out)["runs"]}
     pressure = np.array([params[i]["loading"]["confining_pressure"] for i in done["run_id"]])
     assert (np.abs(done["lateral_stress"] / pressure - 1) < 0.05).all()

@@ -39,7 +39,7 @@ def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
             add(2, (x, 0.0), 0.0, bid, (x, y), r, (0.0, 1.0), (x, 0.0), fy)
         if j == n - 1:
             add(3, (x, n * d), 0.0, bid, (x, y), r, (0.0, -1.0), (x, n * d), fy)
-    bodies = pd.DataFrame([[bid, x, y, r, 0, 0, 0] for bid, x, y in centres.values()], columns=store.BODY_COLUMNS)
+    bodies = pd.DataFrame([[bid, x, y, r, 0, 0, 0, 0, 0] for bid, x, y in centres.values()], columns=store.BODY_COLUMNS)
     walls = {
         "x_left": 0.0,
         "x_right": n * d,
@@ -51,7 +51,7 @@ def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
         "f_top": n * fy,
     }
     return {
-        "contacts": store.contacts_frame(np.array(rows)),
+        "contacts": store.contacts_frame(dict(zip(store.ENGINE_CONTACT_COLUMNS, np.array(rows, dtype=float).T))),
         "bodies": bodies,
         "walls": walls,
         "strain": 0.1,
@@ -103,13 +103,12 @@ def test_rotating_forces_and_branches_rotates_the_principal_direction(angle):
     assert np.cos(2 * (t1 - t0 - angle)) == pytest.approx(1.0)
 
 
-def test_steady_state_mean_and_standard_error():
-    strain = np.linspace(0, 0.3, 31)
-    qp = np.where(strain < 0.15, 0.5, 0.28) + np.where(np.arange(31) % 2 == 0, 0.01, -0.01)
-    table = pd.DataFrame(
+def _table(strain, qp):
+    return pd.DataFrame(
         {
             "strain": strain,
             "stage": "shear",
+            "step": np.arange(len(strain)) * 100,
             "qp": qp,
             "wall_qp": qp,
             "solid_fraction": 0.8,
@@ -119,11 +118,40 @@ def test_steady_state_mean_and_standard_error():
             "q": 2.8e3,
             "wall_q": 2.8e3,
             "wall_sxx": 1e4,
+            "sxx": 1e4,
+            "syy": 1.28e4,
+            "wall_syy": 1.28e4 * (1 + 0.1 * np.sin(2 * np.pi * np.arange(len(strain)) / 25.0)),
         }
     )
-    out = reduce.steady_state(table, 0.15)
-    window = qp[strain >= 0.15 - 1e-9]
+
+
+def test_steady_state_from_the_dense_series_and_fabric_from_the_snapshots():
+    strain = np.linspace(0, 0.3, 31)
+    qp = np.where(strain < 0.15, 0.5, 0.28) + np.where(np.arange(31) % 2 == 0, 0.01, -0.01)
+    dense_strain = np.linspace(0, 0.3, 3001)
+    dense_qp = np.where(dense_strain < 0.15, 0.5, 0.3) + 0.01 * np.sin(np.arange(3001))
+    out = reduce.steady_state(_table(strain, qp), _table(dense_strain, dense_qp), 0.15)
+    window = dense_qp[dense_strain >= 0.15 - 1e-9]
     assert out["n_steady"] == 16
+    assert out["n_series_steady"] == len(window)
     assert out["qp_star"] == pytest.approx(window.mean())
-    assert out["qp_star_sem"] == pytest.approx(window.std(ddof=1) / 4.0)
-    assert out["qp_peak"] == pytest.approx(0.51)
+    assert out["qp_star_snapshots"] == pytest.approx(qp[strain >= 0.15 - 1e-9].mean())
+    batches = [b.mean() for b in np.array_split(window, reduce.N_BATCHES)]
+    assert out["qp_star_sem"] == pytest.approx(np.std(batches, ddof=1) / np.sqrt(reduce.N_BATCHES))
+    assert out["qp_peak"] == pytest.approx(0.51, abs=1e-3)
+    # The wall stress oscillates with a period of 25 rows (2500 steps) and 10 % amplitude.
+    assert out["wave_period_steps"] == pytest.approx(2500, rel=0.03)
+    assert out["wave_amplitude"] == pytest.approx(0.1, rel=0.03)
+    assert out["series_points_per_period"] == pytest.approx(25, rel=0.03)
+
+
+def test_batch_means_see_correlation_that_the_naive_error_misses():
+    """An AR(1) series with correlation 0.99: batch means give an error several times the naive one."""
+    rng = np.random.default_rng(3)
+    x = np.zeros(20000)
+    for i in range(1, x.size):
+        x[i] = 0.99 * x[i - 1] + rng.normal()
+    naive = reduce.mean_sem(x)[1]
+    batched = reduce.batch_mean_sem(x)[1]
+    # The variance of the mean is inflated by (1 + rho) / (1 - rho) = 199: the true error is ~14x the naive one.
+    assert 5 * naive < batched < 30 * naive

@@ -74,7 +74,7 @@ def test_effects_add_exactly_their_engines():
 
 def test_preparation_key_ignores_shear_parameters_only():
     base = params_for({})
-    key = scene.preparation_key(base)
+    key = scene.preparation_key(base, "0" * 64)
     for section, name, value in [
         ("material", "friction", 0.2),
         ("loading", "inertial_number", 1e-2),
@@ -82,7 +82,7 @@ def test_preparation_key_ignores_shear_parameters_only():
         ("loading", "steady_state_start", 0.1),
     ]:
         changed = {**base, section: {**base[section], name: value}}
-        assert scene.preparation_key(changed) == key, f"{section}.{name} is a shear parameter"
+        assert scene.preparation_key(changed, "0" * 64) == key, f"{section}.{name} is a shear parameter"
     for section, name, value in [
         ("sample", "seed", 2),
         ("sample", "size_span", 0.6),
@@ -92,4 +92,4 @@ def test_preparation_key_ignores_shear_parameters_only():
         ("effects", "contact_damping", 0.5),
     ]:
         changed = {**base, section: {**base[section], name: value}}
-        assert scene.preparation_key(changed) != key, f"{section}.{name} changes the preparation"
+        assert scene.preparation_key(changed, "0" * 64) != key, f"{section}.{name} changes the preparation"

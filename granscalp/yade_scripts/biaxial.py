@@ -22,7 +22,8 @@ and renamed:
 
 - ``progress.json``: stage, step, axial strain (read by the host's display);
 - ``snapshots/snap_NNNN.npz``: contacts, bodies and walls at one instant;
-- ``history.npz``: wall positions and forces, sampled regularly;
+- ``history.npz``: the dense series of every stage (``HISTORY_COLUMNS``), with the
+  count of each periodic task's runs per stage in its meta;
 - ``engine.json``: YADE version and precision, step counts, timings.
 """
 
@@ -64,12 +65,26 @@ from yade.minieigenHP import Vector3  # noqa: E402
 
 #: The only YADE classes a scene description may name (see granscalp.scene).
 ALLOWED = {
-    "ForceResetter", "InsertionSortCollider", "InteractionLoop", "GlobalStiffnessTimeStepper", "NewtonIntegrator",
-    "GravityEngine", "PyRunner", "Bo1_Sphere_Aabb", "Bo1_Wall_Aabb", "Ig2_Sphere_Sphere_ScGeom",
-    "Ig2_Sphere_Sphere_ScGeom6D", "Ig2_Wall_Sphere_ScGeom", "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
-    "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys", "Law2_ScGeom_FrictViscoPhys_CundallStrackVisco",
-    "Law2_ScGeom6D_CohFrictPhys_CohesionMoment", "Law2_ScGeom_FrictPhys_CundallStrack", "FrictViscoMat",
-    "CohFrictMat", "ForceEngine",
+    "ForceResetter",
+    "InsertionSortCollider",
+    "InteractionLoop",
+    "GlobalStiffnessTimeStepper",
+    "NewtonIntegrator",
+    "GravityEngine",
+    "PyRunner",
+    "Bo1_Sphere_Aabb",
+    "Bo1_Wall_Aabb",
+    "Ig2_Sphere_Sphere_ScGeom",
+    "Ig2_Sphere_Sphere_ScGeom6D",
+    "Ig2_Wall_Sphere_ScGeom",
+    "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
+    "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys",
+    "Law2_ScGeom_FrictViscoPhys_CundallStrackVisco",
+    "Law2_ScGeom6D_CohFrictPhys_CohesionMoment",
+    "Law2_ScGeom_FrictPhys_CundallStrack",
+    "FrictViscoMat",
+    "CohFrictMat",
+    "ForceEngine",
 }
 
 
@@ -93,25 +108,100 @@ def instantiate(spec, **extra):
     if name == "InsertionSortCollider":
         return cls([instantiate(f) for f in spec["functors"]], **args)
     if name == "InteractionLoop":
-        return cls([instantiate(f) for f in spec["geoms"]], [instantiate(f) for f in spec["physics"]],
-                   [instantiate(f) for f in spec["laws"]], **args)
+        return cls(
+            [instantiate(f) for f in spec["geoms"]],
+            [instantiate(f) for f in spec["physics"]],
+            [instantiate(f) for f in spec["laws"]],
+            **args,
+        )
     return cls(**args)
 
 
 O = yade.Omega()
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
+WALL_AXES = ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1))
+#: Stage codes of the exports (the host reads the names from each file's meta).
+STAGES = ("placement", "compaction", "shear", "deposition")
+#: Version of the export format: each file names its columns and this version.
+EXPORT_FORMAT = 2
+#: Columns of the contact table of a snapshot: ids, centres (m), radii (m; 0 for a wall), unit normal
+#: (from body 1 to body 2), contact point (m), normal and tangential force on body 2 as the law applied
+#: them (N; the normal force includes the viscous part), overlap (m).
+CONTACT_COLUMNS = (
+    "id1",
+    "id2",
+    "x1",
+    "y1",
+    "x2",
+    "y2",
+    "r1",
+    "r2",
+    "nx",
+    "ny",
+    "cx",
+    "cy",
+    "fnx",
+    "fny",
+    "ftx",
+    "fty",
+    "overlap",
+)
+#: Bodies: id, centre (m), radius (m), velocities (m/s, rad/s; nan unless exported), YADE's total force (N).
+BODY_COLUMNS = ("id", "x", "y", "r", "vx", "vy", "wz", "fx", "fy")
+#: Walls of a snapshot, one row each (left, right, bottom, top): position along the wall's axis (m),
+#: YADE's own contact force on the wall along that axis (N: its force container less the applied force).
+WALL_COLUMNS = ("position", "force")
+#: The dense series, one row every ``engine.history_period`` steps of every stage: stage code, step, step
+#: within the stage, time (s), axial strain, time step (s), wall positions (m), YADE's contact force on each
+#: wall (N), contact stress over all contacts (Pa, compression positive; as granscalp.reduce defines it),
+#: real contacts, kinetic energy (J).
+HISTORY_COLUMNS = (
+    "stage",
+    "step",
+    "stage_step",
+    "time",
+    "strain",
+    "dt",
+    "x_left",
+    "x_right",
+    "y_bottom",
+    "y_top",
+    "f_left",
+    "f_right",
+    "f_bottom",
+    "f_top",
+    "sxx",
+    "syy",
+    "sxy",
+    "n_contacts",
+    "kinetic",
+)
 
 
-def normal_force(phys):
-    """Normal force of a contact, its viscous part included when the law has one (N)."""
-    viscous = getattr(phys, "normalViscous", None)
-    return phys.normalForce + viscous if viscous is not None else phys.normalForce
+def contact_force(phys):
+    """The force a contact law applied on body 2 (N): YADE's ``normalForce`` already holds the viscous part
+    (the FrictVisco law stores kn un n - normalViscous), so it is normal + shear, nothing added."""
+    return phys.normalForce + phys.shearForce
 
 
 def write_json_atomic(path, data):
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         json.dump(data, fh, default=float)  # high-precision builds hand out mpmath numbers
+    os.replace(tmp, path)
+
+
+def save_table_npz(path, **tables):
+    """Write named tables (name -> (columns, rows)) and a JSON ``meta`` to ``path`` under a temporary name."""
+    arrays = {}
+    for name, (columns, rows) in tables.items():
+        if name == "meta":
+            arrays["meta"] = np.array(json.dumps(dict(rows, format=EXPORT_FORMAT, stages=STAGES), default=float))
+            continue
+        arrays[name] = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+        arrays[name + "_columns"] = np.array(columns, dtype=str)
+    tmp = path + ".tmp.npz"
+    np.savez(tmp, **arrays)
     os.replace(tmp, path)
 
 
@@ -166,18 +256,20 @@ class Biaxial:
 
     def __init__(self, params):
         self.p = params
-        sample, material, loading = params["sample"], params["material"], params["loading"]
+        sample, loading = params["sample"], params["loading"]
         self.pressure = float(loading["confining_pressure"])
         self.thickness = float(sample["thickness"])
-        self.kn = float(material["stiffness_level"]) * self.pressure * self.thickness
+        self.kn = float(params["kn"])  # granscalp.config.normal_stiffness
         self.radii = 0.5 * np.asarray(params["diameters"], dtype=float)
         self.d_mean = float(2.0 * self.radii.mean())
         self.rng = np.random.default_rng(int(sample["seed"]))
         self.stage = "placement"
+        self.periods, self.due = {}, {}
         self.failure = None
         self.prep_info = {}
-        self.gravity = any(e["class"] == "GravityEngine" and any(e["args"]["gravity"]["vector3"])
-                           for e in params["scene"]["engines"])
+        self.gravity = any(
+            e["class"] == "GravityEngine" and any(e["args"]["gravity"]["vector3"]) for e in params["scene"]["engines"]
+        )
         self.energy = []
         masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
         self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
@@ -187,6 +279,9 @@ class Biaxial:
         fixed = params["engine"].get("fixed_timestep")
         self.fixed_dt = float(fixed) * math.sqrt(float(masses.min()) / self.kn) if fixed else None
         self.snapshot_index = 0
+        self.applied = [(0.0, 0.0)] * 4
+        self.task_runs = {}
+        self.stage_start = 0
         self.history = []
         self.timings = {}
         self.t_start = time.time()
@@ -252,6 +347,7 @@ class Biaxial:
         # The confining forces: one ForceEngine per wall (permanent forces are not applied by the
         # high-precision builds of YADE 2023.02a).
         self.wall_force = dict((e.ids[0], e) for e in engines if type(e).__name__ == "ForceEngine")
+        self.applied = [(0.0, 0.0)] * 4
         if self.fixed_dt:
             O.dt = self.fixed_dt  # no time stepper in the scene: a fixed step c sqrt(m_min / kn)
         O.timingEnabled = False
@@ -276,22 +372,19 @@ class Biaxial:
         return x0, x1, y0, y1
 
     def wall_forces(self):
-        """Contact force (N) exerted by the grains on each wall, along its axis."""
+        """YADE's contact force (N) on each wall along its axis: its force container less the applied force.
+
+        Read before the controller changes the applied forces, so both belong to the step just done.
+        """
         forces = [0.0, 0.0, 0.0, 0.0]
-        for wid, axis in ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1)):
-            total = 0.0
-            for i in O.interactions.withBody(wid):
-                if not i.isReal:
-                    continue
-                f = normal_force(i.phys) + i.phys.shearForce
-                # The force on body id2 is +f, on id1 it is -f.
-                total += f[axis] if i.id2 == wid else -f[axis]
-            forces[wid] = total
+        for wid, axis in WALL_AXES:
+            forces[wid] = float(O.forces.f(wid, sync=True)[axis] - self.applied[wid][axis])
         return forces
 
-    def wall_stress(self):
+    def wall_stress(self, forces=None):
+        """Boundary stresses sxx, syy (Pa, compression positive) from the wall forces."""
         x0, x1, y0, y1 = self.box()
-        f = self.wall_forces()
+        f = self.wall_forces() if forces is None else forces
         width, height = x1 - x0, y1 - y0
         sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * self.thickness)
         if self.gravity:
@@ -301,6 +394,30 @@ class Biaxial:
             syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * self.thickness)
         return sxx, syy
 
+    def contact_stress(self):
+        """Contact stress over all contacts (Pa, compression positive), as ``granscalp.reduce`` defines it.
+
+        YADE's ``getStress`` sums (normalForce + shearForce) (x) (x1 - x2) over every interaction in C++, with
+        a wall's position as its centre; for grain-wall contacts the lever is then moved from the wall's
+        position to the contact point, over the few wall contacts only.
+        """
+        x0, x1, y0, y1 = self.box()
+        volume = (x1 - x0) * (y1 - y0) * self.thickness
+        g = utils.getStress(volume)
+        sxx, syy, sxy = -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
+        cxx = cyy = cxy = 0.0
+        for wid in (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP):
+            wall_pos = O.bodies[wid].state.pos
+            for i in O.interactions.withBody(wid):
+                if not i.isReal:
+                    continue
+                f = contact_force(i.phys)
+                d = wall_pos - i.geom.contactPoint if i.id1 == wid else i.geom.contactPoint - wall_pos
+                cxx += f[0] * d[0]
+                cyy += f[1] * d[1]
+                cxy += 0.5 * (f[0] * d[1] + f[1] * d[0])
+        return sxx + float(cxx) / volume, syy + float(cyy) / volume, sxy + float(cxy) / volume
+
     def axial_strain(self):
         if self.stage != "shear":
             return 0.0
@@ -308,15 +425,36 @@ class Biaxial:
         return (self.height0 - (y1 - y0)) / self.height0
 
     # ------------------------------------------------------------ control
+    def set_wall_force(self, wid, force):
+        self.applied[wid] = force
+        self.wall_force[wid].force = Vector3(force[0], force[1], 0.0)
+
     def set_lateral_forces(self, vertical_too):
         x0, x1, y0, y1 = self.box()
         fx = self.pressure * self.thickness * (y1 - y0)
-        self.wall_force[WALL_LEFT].force = Vector3(fx, 0, 0)
-        self.wall_force[WALL_RIGHT].force = Vector3(-fx, 0, 0)
+        self.set_wall_force(WALL_LEFT, (fx, 0.0))
+        self.set_wall_force(WALL_RIGHT, (-fx, 0.0))
         if vertical_too:
             fy = self.pressure * self.thickness * (x1 - x0)
-            self.wall_force[WALL_BOTTOM].force = Vector3(0, fy, 0)
-            self.wall_force[WALL_TOP].force = Vector3(0, -fy, 0)
+            self.set_wall_force(WALL_BOTTOM, (0.0, fy))
+            self.set_wall_force(WALL_TOP, (0.0, -fy))
+
+    def begin_stage(self, name):
+        """Start a stage: its periodic tasks are scheduled on steps counted from here.
+
+        Each task (guards, history, compaction check) runs at the first controller call at least its
+        period after its previous run, the first time at the stage's first call; ``task_runs`` counts them.
+        """
+        self.stage = name
+        self.stage_start = O.iter
+        periods = {"guards": int(self.guards["check_period"])}
+        if "history" in self.p["scene"]["exports"]:
+            periods["history"] = int(self.p["engine"]["history_period"])
+        if name == "compaction":
+            periods["compaction"] = int(self.p["compaction"]["check_period"])
+        self.periods = periods
+        self.due = dict((task, 0) for task in periods)
+        self.task_runs.setdefault(name, dict((task, 0) for task in periods))
 
     def control(self):
         """Called by a PyRunner every ``control_period`` steps.
@@ -330,99 +468,136 @@ class Biaxial:
             self.failure = "%s: %s" % (type(exc).__name__, exc)
             O.pause()
 
+    def _due(self, task, stage_step):
+        if task not in self.due or stage_step < self.due[task]:
+            return False
+        self.due[task] = stage_step + self.periods[task]
+        self.task_runs[self.stage][task] += 1
+        return True
+
     def _control(self):
-        self.set_lateral_forces(vertical_too=(self.stage == "compaction"))
-        if O.iter % int(self.guards["check_period"]) == 0:
-            self.check_guards()
-        if self.stage == "compaction":
-            if O.iter % int(self.p["compaction"]["check_period"]) == 0:
-                self.check_compaction()
+        stage_step = O.iter - self.stage_start
+        forces = self.wall_forces()  # the applied forces are still those of the step just done
+        self.last_wall_forces = forces  # for an export after the run pauses (the applied forces change below)
+        strain = self.axial_strain()
+        if self._due("guards", stage_step):
+            self.check_guards(forces)
+        if self._due("history", stage_step):
+            self.record_history(stage_step, strain, forces)
+        if self.stage == "compaction" and self._due("compaction", stage_step):
+            self.check_compaction(forces)
         elif self.stage == "shear":
-            strain = self.axial_strain()
-            if O.iter % int(self.p["engine"]["history_period"]) == 0:
-                if "history" in self.p["scene"]["exports"]:
-                    self.record_history(strain)
-                if O.trackEnergy:
-                    self.energy.append(dict(O.energy.items(), step=O.iter, strain=strain))
             if strain >= self.next_export - 1e-12:
-                self.export_snapshot(strain)
+                self.export_snapshot(strain, forces)
                 self.next_export += float(self.p["loading"]["export_interval"])
             if strain >= float(self.p["loading"]["axial_strain"]):
                 self.finished = True
                 O.pause()
+        self.set_lateral_forces(vertical_too=(self.stage in ("compaction",)))
         self.maybe_progress()
 
     # ------------------------------------------------------------ guards
-    def check_guards(self):
-        """Numerical soundness, checked every ``guards.check_period`` steps in every stage.
+    def check_guards(self, forces):
+        """Numerical soundness, checked every ``guards.check_period`` steps of every stage (C++ reductions).
 
-        A tripped guard writes ``guard.json`` (stage, step, strain, guard, values) and
-        stops the process with exit code 3: the host marks the run ``unstable``.
+        Non-finite velocities or forces show in the kinetic energy (the guard runs after the integrator,
+        so a non-finite force has already made a velocity non-finite); positions in the spheres' extent.
+        A tripped guard writes ``guard.json`` (stage, step, strain, guard, values) and stops the process
+        with exit code 3: the host marks the run ``unstable``.
         """
         g = self.guards
         if O.dt < float(g["min_timestep_ratio"]) * self.dt_cap:
-            self.trip("timestep_collapsed", dt=float(O.dt), dt_cap=self.dt_cap,
-                      floor=float(g["min_timestep_ratio"]) * self.dt_cap)
+            self.trip(
+                "timestep_collapsed",
+                dt=float(O.dt),
+                dt_cap=self.dt_cap,
+                floor=float(g["min_timestep_ratio"]) * self.dt_cap,
+            )
         x0, x1, y0, y1 = self.box()
-        worst_outside, worst_body, bad = 0.0, -1, None
-        for bid in range(4, len(O.bodies)):
-            b = O.bodies[bid]
-            pos, vel, r = b.state.pos, b.state.vel, b.shape.radius
-            force = O.forces.f(bid)
-            values = (pos[0], pos[1], vel[0], vel[1], force[0], force[1])
-            if not all(math.isfinite(v) for v in values):
-                bad = (bid, values)
-                break
-            outside = max(x0 - (pos[0] - r), (pos[0] + r) - x1, y0 - (pos[1] - r), (pos[1] + r) - y1)
-            if outside > worst_outside:
-                worst_outside, worst_body = outside, bid
-        if bad is not None or not all(math.isfinite(v) for v in (x0, x1, y0, y1)):
-            self.trip("non_finite", body=bad[0] if bad else None, values=list(bad[1]) if bad else [x0, x1, y0, y1])
-        if worst_outside > float(g["outside_tolerance"]) * self.d_min:
-            self.trip("particle_outside", body=worst_body, distance_m=worst_outside,
-                      limit_m=float(g["outside_tolerance"]) * self.d_min)
-        kinetic = utils.kineticEnergy()
-        elastic, max_overlap = 0.0, 0.0
-        for i in O.interactions:
-            if not i.isReal:
-                continue
-            fn = i.phys.normalForce.norm()
-            elastic += 0.5 * fn * fn / self.kn
-            r1 = O.bodies[i.id1].shape.radius if i.id1 >= 4 else 0.0
-            r2 = O.bodies[i.id2].shape.radius if i.id2 >= 4 else 0.0
-            max_overlap = max(max_overlap, i.geom.penetrationDepth / (2.0 * max(r1, r2)))
-        if not math.isfinite(kinetic) or not math.isfinite(elastic):
-            self.trip("non_finite", kinetic_energy=kinetic, elastic_energy=elastic)
+        lo, hi = utils.aabbExtrema()
+        extent = [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])]
+        kinetic = float(utils.kineticEnergy())
+        if not all(math.isfinite(v) for v in extent + [x0, x1, y0, y1, kinetic] + forces):
+            self.trip(
+                "non_finite", grain_extent=extent, box=[x0, x1, y0, y1], kinetic_energy=kinetic, wall_forces=forces
+            )
+        outside = max(x0 - extent[0], extent[2] - x1, y0 - extent[1], extent[3] - y1)
+        if outside > float(g["outside_tolerance"]) * self.d_min:
+            self.trip(
+                "particle_outside",
+                body=self.farthest_outside(),
+                distance_m=outside,
+                limit_m=float(g["outside_tolerance"]) * self.d_min,
+            )
         # Energy the boundary can have supplied: the confining pressure closing the whole box, p A t (J).
         # Kinetic energy beyond it (plus the stored elastic energy) was created by the integration.
         work_bound = self.pressure * (x1 - x0) * (y1 - y0) * self.thickness
-        if kinetic > float(g["max_kinetic_ratio"]) * (work_bound + elastic):
-            self.trip("kinetic_energy", kinetic_J=float(kinetic), elastic_J=elastic, work_bound_J=work_bound,
-                      limit_ratio=float(g["max_kinetic_ratio"]))
+        limit = float(g["max_kinetic_ratio"])
+        if kinetic > limit * work_bound:  # the elastic energy (a loop) only when it can matter
+            elastic = self.elastic_energy()
+            if kinetic > limit * (work_bound + elastic):
+                self.trip(
+                    "kinetic_energy", kinetic_J=kinetic, elastic_J=elastic, work_bound_J=work_bound, limit_ratio=limit
+                )
+        # YADE's ratio is u_n / (2 r1 r2 / (r1 + r2)); half of it is the overlap over the pair's harmonic-mean
+        # diameter, which is u_n / d for equal disks.
+        max_overlap = max(0.0, float(utils.maxOverlapRatio())) / 2.0
         if max_overlap > float(g["max_overlap"]):
             self.trip("overlap", max_overlap_over_d=max_overlap, limit=float(g["max_overlap"]))
         if self.stage == "shear":
-            sxx = self.wall_stress()[0]
+            sxx = self.wall_stress(forces)[0]
             if abs(sxx / self.pressure - 1.0) > float(g["lateral_stress_tolerance"]):
                 self.lateral_off += 1
                 if self.lateral_off > int(g["lateral_stress_patience"]):
-                    self.trip("lateral_stress", lateral_stress_Pa=sxx, confining_pressure_Pa=self.pressure,
-                              checks_off=self.lateral_off, tolerance=float(g["lateral_stress_tolerance"]))
+                    self.trip(
+                        "lateral_stress",
+                        lateral_stress_Pa=sxx,
+                        confining_pressure_Pa=self.pressure,
+                        checks_off=self.lateral_off,
+                        tolerance=float(g["lateral_stress_tolerance"]),
+                    )
             else:
                 self.lateral_off = 0
 
+    def elastic_energy(self):
+        total = 0.0
+        for i in O.interactions:
+            if i.isReal:
+                fn = i.phys.normalForce.norm()
+                total += 0.5 * fn * fn / self.kn
+        return float(total)
+
+    def farthest_outside(self):
+        x0, x1, y0, y1 = self.box()
+        worst, body = -1.0, -1
+        for bid in range(4, len(O.bodies)):
+            pos, r = O.bodies[bid].state.pos, O.bodies[bid].shape.radius
+            out = max(x0 - (pos[0] - r), (pos[0] + r) - x1, y0 - (pos[1] - r), (pos[1] + r) - y1)
+            if not math.isfinite(out) or out > worst:
+                worst, body = out, bid
+                if not math.isfinite(out):
+                    break
+        return body
+
     def trip(self, guard, **values):
-        diagnostic = {"guard": guard, "stage": self.stage, "step": O.iter, "strain": self.axial_strain(),
-                      "time": O.time, "values": values}
+        diagnostic = {
+            "guard": guard,
+            "stage": self.stage,
+            "step": O.iter,
+            "strain": self.axial_strain(),
+            "time": O.time,
+            "values": values,
+        }
         write_json_atomic("guard.json", diagnostic)
+        self.write_history()  # what led to it
         self.maybe_progress(force=True)
         sys.stderr.write("guard %s tripped: %s\n" % (guard, json.dumps(diagnostic, default=float)))
         sys.stderr.flush()
         os._exit(3)
 
-    def check_compaction(self):
+    def check_compaction(self, forces):
         comp = self.p["compaction"]
-        sxx, syy = self.wall_stress()
+        sxx, syy = self.wall_stress(forces)
         tol = float(comp["stress_tolerance"])
         unbalanced = utils.unbalancedForce()
         ok = (
@@ -434,10 +609,11 @@ class Biaxial:
         if ok:
             self.compacted = True
             O.pause()
-        elif O.iter >= int(comp["max_steps"]):
+        elif O.iter - self.stage_start >= int(comp["max_steps"]):
             raise RuntimeError(
                 "compaction did not converge in %d steps (wall stresses %.4g, %.4g Pa for %.4g Pa; "
-                "unbalanced force %.3g); raise compaction.max_steps" % (O.iter, sxx, syy, self.pressure, unbalanced)
+                "unbalanced force %.3g); raise compaction.max_steps"
+                % (O.iter - self.stage_start, sxx, syy, self.pressure, unbalanced)
             )
 
     def maybe_progress(self, force=False):
@@ -457,19 +633,53 @@ class Biaxial:
             },
         )
 
-    def record_history(self, strain):
+    def record_history(self, stage_step, strain, forces):
         x0, x1, y0, y1 = self.box()
-        f = self.wall_forces()
-        self.history.append([O.iter, O.time, strain, x0, x1, y0, y1] + f)
+        sxx, syy, sxy = self.contact_stress()
+        self.history.append(
+            [STAGES.index(self.stage), O.iter, stage_step, O.time, strain, O.dt, x0, x1, y0, y1]
+            + forces
+            + [sxx, syy, sxy, O.interactions.countReal(), utils.kineticEnergy()]
+        )
+        if O.trackEnergy:
+            self.energy.append(dict(O.energy.items(), step=O.iter, stage=STAGES.index(self.stage)))
+
+    def write_history(self, path="history.npz"):
+        names = sorted(set(k for row in self.energy for k in row))
+        save_table_npz(
+            path,
+            history=(HISTORY_COLUMNS, self.history),
+            energy=(names, [[row.get(k, 0.0) for k in names] for row in self.energy]),
+            meta=(
+                "meta",
+                {
+                    "task_runs": self.task_runs,
+                    "periods": {
+                        "history": int(self.p["engine"]["history_period"]),
+                        "guards": int(self.guards["check_period"]),
+                    },
+                },
+            ),
+        )
+
+    def read_history(self, path):
+        with np.load(path) as z:
+            columns = [str(c) for c in z["history_columns"]]
+            if tuple(columns) != HISTORY_COLUMNS:
+                raise RuntimeError("%s: expected history columns %s, got %s" % (path, HISTORY_COLUMNS, columns))
+            self.history = z["history"].tolist()
+            names = [str(c) for c in z["energy_columns"]]
+            self.energy = [dict(zip(names, row)) for row in z["energy"].tolist()]
+            self.task_runs = json.loads(str(z["meta"]))["task_runs"]
 
     # ------------------------------------------------------------ exports
-    def export_snapshot(self, strain):
+    def export_snapshot(self, strain, forces):
         rows = []
         for i in O.interactions:
             if not i.isReal:
                 continue
             b1, b2 = O.bodies[i.id1], O.bodies[i.id2]
-            f = normal_force(i.phys)
+            fn = i.phys.normalForce
             ft = i.phys.shearForce
             n = i.geom.normal
             cp = i.geom.contactPoint
@@ -477,34 +687,54 @@ class Biaxial:
             r1 = b1.shape.radius if i.id1 >= 4 else 0.0
             r2 = b2.shape.radius if i.id2 >= 4 else 0.0
             rows.append(
-                (i.id1, i.id2, x1[0], x1[1], x2[0], x2[1], r1, r2, n[0], n[1],
-                 cp[0], cp[1], f[0], f[1], ft[0], ft[1], i.geom.penetrationDepth)
+                (
+                    i.id1,
+                    i.id2,
+                    x1[0],
+                    x1[1],
+                    x2[0],
+                    x2[1],
+                    r1,
+                    r2,
+                    n[0],
+                    n[1],
+                    cp[0],
+                    cp[1],
+                    fn[0],
+                    fn[1],
+                    ft[0],
+                    ft[1],
+                    i.geom.penetrationDepth,
+                )
             )
-        contacts = np.array(rows, dtype=float).reshape(-1, 17)
         velocities = "velocities" in self.p["scene"]["exports"]
-        rows = []
+        bodies = []
         for bid in range(4, len(O.bodies)):
             st = O.bodies[bid].state
             v = (st.vel[0], st.vel[1], st.angVel[2]) if velocities else (float("nan"),) * 3
-            rows.append((bid, st.pos[0], st.pos[1], O.bodies[bid].shape.radius) + v)
-        bodies = np.array(rows, dtype=float)
+            f = O.forces.f(bid, sync=True)
+            bodies.append((bid, st.pos[0], st.pos[1], O.bodies[bid].shape.radius) + v + (f[0], f[1]))
         x0, x1, y0, y1 = self.box()
-        f = self.wall_forces()
-        walls = np.array([[x0, f[0]], [x1, f[1]], [y0, f[2]], [y1, f[3]]], dtype=float)
         name = "snapshots/snap_%04d.npz" % self.snapshot_index
-        tmp = name + ".tmp.npz"
-        np.savez(
-            tmp,
-            contacts=contacts,
-            bodies=bodies,
-            walls=walls,
-            meta=np.array([self.snapshot_index, O.iter, O.time, strain, self.STAGES.index(self.stage)], dtype=float),
+        save_table_npz(
+            name,
+            contacts=(CONTACT_COLUMNS, rows),
+            bodies=(BODY_COLUMNS, bodies),
+            walls=(WALL_COLUMNS, [[x0, forces[0]], [x1, forces[1]], [y0, forces[2]], [y1, forces[3]]]),
+            meta=(
+                "meta",
+                {
+                    "index": self.snapshot_index,
+                    "step": O.iter,
+                    "time": O.time,
+                    "strain": strain,
+                    "stage": self.stage,
+                    "stress_yade": list(self.contact_stress()),
+                },
+            ),
         )
-        os.replace(tmp, name)
         self.snapshot_index += 1
         return name
-
-    STAGES = ("placement", "compaction", "shear", "deposition")
 
     def raise_failure(self):
         if self.failure:
@@ -516,7 +746,7 @@ class Biaxial:
         steps = int(self.p["compaction"]["deposition_steps"])
         if steps == 0:
             return
-        self.stage = "deposition"
+        self.begin_stage("deposition")
         before = self.mean_grain_height()
         O.run(steps, True)
         self.raise_failure()
@@ -527,7 +757,7 @@ class Biaxial:
         return float(np.mean([O.bodies[i].state.pos[1] for i in range(4, len(O.bodies))]))
 
     def compact(self):
-        self.stage = "compaction"
+        self.begin_stage("compaction")
         self.compacted = False
         t0 = time.time()
         self.free_walls()
@@ -535,16 +765,16 @@ class Biaxial:
         O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
         self.raise_failure()
         if not self.compacted:
-            self.check_compaction()  # raises with the wall stresses once max_steps is reached
+            self.check_compaction(self.wall_forces())  # raises with the wall stresses once max_steps is reached
             raise RuntimeError("compaction stopped before converging")
-        self.prep_info["compaction_steps"] = O.iter
+        self.prep_info["compaction_steps"] = O.iter - self.stage_start
         self.timings["compaction_s"] = time.time() - t0
 
     def prepare(self):
         """The compacted packing: loaded when a run of equal preparation made it, else made and saved.
 
-        Both paths continue from the saved file, so a reused packing gives the
-        same bits as a fresh one.  An flock serializes runs sharing a packing.
+        Both paths continue from the saved files (scene, compacted snapshot, preparation history), so a
+        reused packing gives the same bits as a fresh one.  An flock serializes runs sharing a packing.
         """
         packing = self.p["packing"]
         path = packing["path"]
@@ -556,17 +786,15 @@ class Biaxial:
         try:
             if packing["reuse"] and os.path.exists(path):
                 self.packing_source = "reused"
-                shutil.copyfile(stem + ".snap.npz", "snapshots/snap_0000.npz")
-                self.snapshot_index = 1
             else:
                 self.packing_source = "made"
                 self.build()
                 self.deposit()
                 self.compact()
-                # The compacted state's snapshot belongs to the packing: exported once, copied to reusers.
-                snapshot = self.export_snapshot(0.0)
-                shutil.copyfile(snapshot, stem + ".snap.tmp.npz")
-                os.replace(stem + ".snap.tmp.npz", stem + ".snap.npz")
+                # The compacted state's snapshot and the preparation's history belong to the packing.
+                self.export_snapshot(0.0, self.last_wall_forces)
+                os.replace("snapshots/snap_0000.npz", stem + ".snap.npz")
+                self.write_history(stem + ".history.npz")
                 tmp = stem + ".tmp%d.yade.gz" % os.getpid()
                 O.save(tmp)
                 write_json_atomic(stem + ".json", self.prep_info)
@@ -575,6 +803,9 @@ class Biaxial:
             if packing["reuse"]:
                 fcntl.flock(lock, fcntl.LOCK_UN)
                 lock.close()
+        shutil.copyfile(stem + ".snap.npz", "snapshots/snap_0000.npz")
+        self.snapshot_index = 1
+        self.read_history(stem + ".history.npz")
         O.load(path)
         self.prep_info = json.load(open(stem + ".json"))
         self.grain_mat = 0
@@ -588,11 +819,11 @@ class Biaxial:
                 i.phys.tangensOfFrictionAngle = mu if (i.id1 >= 4 and i.id2 >= 4) else min(mu, mu_wall)
 
     def shear(self):
-        self.stage = "shear"
-        self.finished = False
         t0 = time.time()
         x0, x1, y0, y1 = self.box()
         self.height0 = y1 - y0
+        self.begin_stage("shear")
+        self.finished = False
         loading = self.p["loading"]
         rho = float(self.p["sample"]["density"])
         strain_rate = float(loading["inertial_number"]) / (self.d_mean * math.sqrt(rho / self.pressure))
@@ -601,27 +832,20 @@ class Biaxial:
         self.free_walls()
         for wid, sign in ((WALL_BOTTOM, 1.0), (WALL_TOP, -1.0)):
             w = O.bodies[wid]
-            self.wall_force[wid].force = Vector3(0, 0, 0)
+            self.set_wall_force(wid, (0.0, 0.0))
             w.state.blockedDOFs = "xyzXYZ"
             w.state.vel = Vector3(0, sign * 0.5 * velocity, 0)
         self.set_lateral_forces(vertical_too=False)
         self.next_export = float(loading["export_interval"])
-        self.shear_step0 = O.iter
         O.run(10**12, True)
         self.raise_failure()
         if not self.finished:
             raise RuntimeError("shear stopped before reaching the target strain")
         self.timings["shear_s"] = time.time() - t0
-        self.shear_steps = O.iter - self.shear_step0
+        self.shear_steps = O.iter - self.stage_start
 
     def finish(self):
-        hist = np.array(self.history, dtype=float).reshape(-1, 11)
-        tmp = "history.tmp.npz"
-        energy_names = sorted(set(k for row in self.energy for k in row))
-        energy = np.array([[row.get(k, 0.0) for k in energy_names] for row in self.energy], dtype=float)
-        np.savez(tmp, history=hist, energy=energy.reshape(len(self.energy), len(energy_names)),
-                 energy_names=np.array(energy_names, dtype=str))
-        os.replace(tmp, "history.npz")
+        self.write_history()
         self.timings["total_s"] = time.time() - self.t_start
         write_json_atomic(
             "engine.json",
@@ -641,6 +865,7 @@ class Biaxial:
                 "timings": self.timings,
                 "threads": O.numThreads,
                 "n_snapshots": self.snapshot_index,
+                "task_runs": self.task_runs,
                 "engines": [type(e).__name__ for e in O.engines],
             },
         )

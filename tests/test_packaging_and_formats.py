@@ -1,0 +1,133 @@
+"""The package works installed; engine files name their columns; huge sweeps are counted, not expanded."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granscalp import config, engine, scene, store, sweep
+from granscalp.errors import EngineError
+
+from .conftest import ROOT, TINY, invoke
+
+
+def test_the_preparation_key_follows_the_engine_script():
+    """An edited engine script makes new packings: its hash is part of the key."""
+    params = sweep.expand(config.load(TINY))[0].params
+    assert scene.preparation_key(params, "a" * 64) != scene.preparation_key(params, "b" * 64)
+    assert len(engine.script_hash()) == 64
+
+
+def _write_snapshot(path: Path, drop: str | None = None) -> None:
+    columns = list(store.ENGINE_CONTACT_COLUMNS)
+    if drop:
+        columns.remove(drop)
+    meta = {"format": store.EXPORT_FORMAT, "index": 0, "step": 1, "time": 0.0, "strain": 0.0, "stage": "shear"}
+    np.savez(
+        path,
+        contacts=np.ones((3, len(columns))),
+        contacts_columns=np.array(columns),
+        bodies=np.ones((2, len(store.BODY_COLUMNS))),
+        bodies_columns=np.array(store.BODY_COLUMNS),
+        walls=np.ones((4, 2)),
+        walls_columns=np.array(store.ENGINE_WALL_COLUMNS),
+        meta=np.array(json.dumps({**meta, "stress_yade": [0, 0, 0]})),
+    )
+
+
+def test_engine_files_are_read_by_column_name(tmp_path):
+    good = tmp_path / "good.npz"
+    _write_snapshot(good)
+    snap = store.read_snapshot(good)
+    assert len(snap["contacts"]) == 3
+    bad = tmp_path / "bad.npz"
+    _write_snapshot(bad, drop="fnx")
+    with pytest.raises(EngineError, match=r"bad\.npz: expected columns fnx in table 'contacts'"):
+        store.read_snapshot(bad)
+
+
+def test_a_million_run_sweep_is_counted_and_refused_or_summarized(tmp_path):
+    """1000 x 1000 values: refused without --yes, and a dry run lists its count and first rows (no hang:
+    the grid is counted from its lists' lengths, never expanded)."""
+    config = tmp_path / "huge.yaml"
+    config.write_text(
+        f"sweep:\n  grid:\n    sample.n_particles: {list(range(100, 1100))}\n    sample.seed: {list(range(1000))}\n"
+    )
+    refused = invoke("sweep", str(config), "--out", str(tmp_path / "out"))
+    assert refused.exit_code == 2
+    assert "got 1000000" in refused.output
+    assert not (tmp_path / "out").exists()
+    dry = invoke("sweep", str(config), "--dry-run", "--out", str(tmp_path / "out"))
+    assert dry.exit_code == 0
+    assert dry.output.startswith("1000000 runs")
+    assert "n100_seed9-" in dry.output
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_available):
+    """`pip install .` (not editable) into a fresh venv; `granscalp sweep` from another folder completes.
+
+    The venv borrows this environment's third-party packages through a path entry (not this source tree:
+    .pth files in that folder are not executed, so the editable install here is not seen)."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    vpy = venv / "bin" / "python"
+    site = subprocess.run(
+        [str(vpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    Path(site, "borrowed.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run(
+        [str(vpy), "-m", "pip", "install", "-q", "--no-deps", str(ROOT)],
+        check=True,
+        cwd=tmp_path,
+    )
+    where = subprocess.run(
+        [str(vpy), "-c", "import granscalp.engine as e; print(e.script_path())"],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    ).stdout.strip()
+    assert where.startswith(site), where
+    config = tmp_path / "tiny.yaml"
+    config.write_text(TINY.read_text())
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    result = subprocess.run(
+        [
+            str(venv / "bin" / "granscalp"),
+            "sweep",
+            "tiny.yaml",
+            "--out",
+            "out",
+            "--set",
+            "sweep.grid.s=[0.5]",
+            "--set",
+            "sample.n_particles=100",
+            "--set",
+            "guards.min_particles=50",
+            "--set",
+            "loading.axial_strain=0.01",
+            "--set",
+            "loading.steady_state_start=0.005",
+            "--set",
+            "loading.export_interval=0.005",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert list((tmp_path / "out").glob("*/result.h5"))
