@@ -305,7 +305,37 @@ def series() -> dict[str, pd.DataFrame]:
     return {"series_cost": table}
 
 
-BENCHMARKS = {"accuracy": accuracy, "effects": effects, "reuse": reuse, "reduction": reduction, "series": series}
+def timestep() -> dict[str, pd.DataFrame]:
+    """Blow-up scan of the fixed time-step factor c (dt = c sqrt(m_min / kn)) with the dashpot on: 300 disks,
+    compaction must come to rest within 200,000 steps (an unstable integration never does), then 2 % shear."""
+    rows = []
+    for size_span, factors in ((0.02, (0.28, 0.32, 0.36)), (0.2, (0.3, 0.35, 0.4)), (0.5, (0.4, 0.45, 0.5))):
+        for c in factors:
+            raw = {
+                **BASE,
+                "sample": {**BASE["sample"], "n_particles": 300, "size_span": size_span, "seed": 1},
+                "loading": {"axial_strain": 0.02, "export_interval": 0.005, "steady_state_start": 0.01},
+                "compaction": {"max_steps": 200_000},
+                "engine": {"fixed_timestep": c},
+                "guards": {"check_period": 200},
+                "sweep": {"grid": {"s": [size_span]}},
+            }
+            (row,) = run_sequentially(raw, OUT / "timestep" / f"s{size_span}_c{c}")
+            rows.append({"c": c, **row})
+    table = pd.DataFrame(rows)
+    unstable = table[table["status"] != "completed"].groupby("sample.size_span")["c"].min()
+    table["first_unstable_c_over_cap"] = table["sample.size_span"].map(unstable) / config.Engine().timestep_cap
+    return {"timestep_scan": table}
+
+
+BENCHMARKS = {
+    "timestep": timestep,
+    "accuracy": accuracy,
+    "effects": effects,
+    "reuse": reuse,
+    "reduction": reduction,
+    "series": series,
+}
 
 
 def main(argv: list[str]) -> int:
@@ -320,6 +350,7 @@ def main(argv: list[str]) -> int:
             scene = {
                 "reduction": "100,000 synthetic contacts",
                 "series": "1000 disks, s = 0.5, to 5 % axial strain",
+                "timestep": "300 disks, fixed dt, compaction to rest then 2 % shear",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
             with pd.option_context("display.width", 220, "display.max_columns", None):

@@ -243,7 +243,7 @@ class Engine:
     )
     control_period: int = _f(10, POSITIVE_INT, "steps between wall-force updates")
     history_period: int = _f(
-        100, POSITIVE_INT, "steps between rows of the dense series (contact and wall stresses), every stage"
+        50, POSITIVE_INT, "steps between rows of the dense series (contact and wall stresses), every stage"
     )
     threads: int = _f(1, POSITIVE_INT, "OpenMP threads per run")
     fixed_timestep: float | None = _f(

@@ -79,22 +79,30 @@ def _series_tables(runs):
         yield run, dense[dense["stage"] == "shear"], run["params"]["sample"]
 
 
+#: Rows of the dense series in the running mean of the q/p figure (~ a few breathing periods).
+RUNNING_ROWS = 50
+
+
 def qp_vs_strain(out: Path, runs) -> list[Path]:
-    """q/p against axial strain for every run, from the dense series (contact stress; wall stress dashed)."""
+    """q/p against axial strain for every run, from the dense series: the contact stress (faint: every row;
+    solid: running mean over RUNNING_ROWS rows) and the wall stress (dashed: the same running mean)."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for _run, shear, s in _series_tables(runs):
-        line = ax.plot(
+        line = ax.plot(shear["strain"], shear["qp"], lw=0.3, alpha=0.35)[0]
+        smooth = shear[["qp", "wall_qp"]].rolling(RUNNING_ROWS, center=True, min_periods=1).mean()
+        ax.plot(
             shear["strain"],
-            shear["qp"],
-            lw=1.2,
+            smooth["qp"],
+            lw=1.3,
+            color=line.get_color(),
             label=f"s = {s['size_span']:g}, b = {s['shape_b']:g}, seed {s['seed']}",
-        )[0]
-        ax.plot(shear["strain"], shear["wall_qp"], "--", lw=0.6, color=line.get_color())
+        )
+        ax.plot(shear["strain"], smooth["wall_qp"], "--", lw=0.8, color=line.get_color())
     start = runs[0][0]["params"]["loading"]["steady_state_start"]
     ax.axvspan(start, ax.get_xlim()[1], color="0.92", zorder=0, label="steady-state window")
     ax.set_xlabel(r"axial strain $\varepsilon_{yy}$")
     ax.set_ylabel(r"$q/p$")
-    ax.set_title("Shear strength against strain (solid: contacts, dashed: walls)")
+    ax.set_title(f"q/p against strain (faint: every row; solid: running mean of {RUNNING_ROWS}; dashed: walls)")
     ax.legend(fontsize=7, ncol=2)
     return _save(fig, out / "figures", "qp_vs_strain")
 

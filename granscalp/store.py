@@ -158,28 +158,13 @@ def read_snapshots(run_dir: Path) -> list[dict]:
     return [read_snapshot(p) for p in sorted((run_dir / "snapshots").glob("snap_*.npz"))]
 
 
-#: The dense series (one row every ``engine.history_period`` steps of every stage); see the engine script.
-HISTORY_COLUMNS = [
-    "stage",
-    "step",
-    "stage_step",
-    "time",
-    "strain",
-    "dt",
-    "x_left",
-    "x_right",
-    "y_bottom",
-    "y_top",
-    "f_left",
-    "f_right",
-    "f_bottom",
-    "f_top",
-    "sxx",
-    "syy",
-    "sxy",
-    "n_contacts",
-    "kinetic",
-]
+#: What the host needs of the dense series (the engine script's HISTORY_COLUMNS names every column it writes;
+#: the host keeps them all and requires these).
+HISTORY_REQUIRED = (
+    ("stage", "step", "stage_step", "time", "strain", "sxx", "syy", "sxy")
+    + tuple(f"{kind}_{wall}" for kind, walls in (("x", ("left", "right")), ("y", ("bottom", "top"))) for wall in walls)
+    + tuple(f"f_{wall}" for wall in ("left", "right", "bottom", "top"))
+)
 
 
 def read_history(run_dir: Path) -> tuple[dict[str, pd.DataFrame], dict]:
@@ -190,12 +175,13 @@ def read_history(run_dir: Path) -> tuple[dict[str, pd.DataFrame], dict]:
     path = Path(run_dir) / "history.npz"
     with np.load(path) as z:
         meta = _meta(z, path)
-        history = pd.DataFrame(_named(z, "history", tuple(HISTORY_COLUMNS), path), columns=HISTORY_COLUMNS)
+        history = pd.DataFrame(_named(z, "history", HISTORY_REQUIRED, path))
         energy = _named(z, "energy", (), path)
     stages = meta["stages"]
     history["stage"] = [stages[int(v)] for v in history["stage"]]
     for col in ("step", "stage_step", "n_contacts"):
-        history[col] = history[col].astype(np.int64)
+        if col in history:
+            history[col] = history[col].astype(np.int64)
     tables = {"history": history}
     if energy:
         frame = pd.DataFrame(energy)

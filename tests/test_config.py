@@ -81,6 +81,15 @@ def test_scientific_notation_without_exponent_sign_is_a_number(tmp_path):
         pytest.param(BASE, ("sample.n_particles=-3",), ["sample.n_particles", "-3"], id="set_bad_value"),
         pytest.param(BASE, ("sample.nparticles=300",), ["did you mean 'n_particles'"], id="set_typo"),
         pytest.param(BASE, ("=3",), ["--set"], id="set_no_key"),
+        pytest.param(
+            BASE,
+            ("engine.history_period=5",),
+            ["engine.history_period", "control_period", "got 5"],
+            id="dense_too_dense",
+        ),
+        pytest.param(
+            BASE, ("effects.exports=[contacts, bodies]",), ["effects.exports", "history"], id="series_not_exported"
+        ),
     ],
 )
 def test_bad_config_gives_one_line_naming_key_expected_found(tmp_path, text, overrides, fragments):
