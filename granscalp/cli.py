@@ -273,7 +273,8 @@ def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
         seen[text] = [run.run_id]
         lines.append(
             f"scene of {run.run_id}: effects: {', '.join(described['effects']) or 'none'}; "
-            f"exports: {', '.join(described['exports'])}; packing {scene.preparation_key(run.params)}"
+            f"exports: {', '.join(described['exports'])}; "
+            f"packing {scene.preparation_key(run.params, engine.script_hash())}"
         )
         lines += [f"  {line}" for line in scene.describe(described)]
     return lines

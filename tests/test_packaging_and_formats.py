@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from granscalp import config, engine, scene, store, sweep
+from granscalp import campaign, config, engine, scene, store, sweep
 from granscalp.errors import EngineError
 
 from .conftest import ROOT, TINY, invoke
@@ -131,3 +131,11 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert list((tmp_path / "out").glob("*/result.h5"))
+
+
+def test_a_dry_run_names_the_packing_key_the_run_will_use(tmp_path):
+    result = invoke("sweep", str(TINY), "--dry-run", "--out", str(tmp_path / "out"))
+    assert result.exit_code == 0, result.output
+    spec = sweep.expand(config.load(TINY))[0]
+    assert f"packing {campaign.engine_input(tmp_path / 'out', spec)['packing']['key']}" in result.output
+    assert not (tmp_path / "out").exists()

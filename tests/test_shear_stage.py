@@ -37,6 +37,8 @@ def friction_sweep(tmp_path_factory, yade_available):
         "--set",
         "compaction.deposition_steps=1500",
         "--set",
+        "effects.energy_tracking=true",
+        "--set",
         f"engine.history_period={HISTORY_PERIOD}",
         "--set",
         f"guards.check_period={GUARD_PERIOD}",
@@ -65,7 +67,8 @@ def test_both_packing_paths_are_exercised(friction_sweep):
 
 
 def test_each_periodic_task_runs_in_every_stage(friction_sweep):
-    """Guards, history and the compaction check ran in the stage they belong to, as often as its steps imply."""
+    """Guards, history (and the energy record with it) and the compaction check ran in the stage they belong
+    to, as often as its steps imply."""
     out, _ = friction_sweep
     for run_dir in _runs(out):
         info = json.loads((run_dir / "engine.json").read_text())
@@ -87,6 +90,9 @@ def test_each_periodic_task_runs_in_every_stage(friction_sweep):
             stage_steps = history.loc[history["stage"] == stage, "stage_step"]
             assert stage_steps.min() <= 10
             assert n_steps - HISTORY_PERIOD <= stage_steps.max() <= n_steps
+        energy = store.read_table(run_dir / "result.h5", "energy")
+        assert energy.groupby("stage").size().to_dict() == history.groupby("stage").size().to_dict()
+        assert (energy.loc[energy["stage"] == "shear", "elastPotential"] > 0).all()
         checks = runs["compaction"]["compaction"]
         assert abs(checks - _expected_count(steps["compaction"], COMPACTION_CHECK)) <= 1
 
