@@ -39,6 +39,30 @@ def test_a_forced_blow_up_is_caught_and_kept_out_of_the_summary(tmp_path):
     assert f"guard {st['guard']['guard']} tripped" in status.output
 
 
+def test_a_blow_up_during_deposition_is_caught_in_deposition(tmp_path):
+    """The same blow-up with a deposition stage under gravity first (the grains fall into contact): the
+    guards run there too, and say so."""
+    out = tmp_path / "c"
+    table = sweep_cmd(
+        out,
+        "--set",
+        "sweep.grid.s=[0.4]",
+        "--set",
+        "engine.fixed_timestep=3.0",
+        "--set",
+        "compaction.deposition_steps=5000",
+        "--set",
+        "effects.gravity=9.81",
+        "--set",
+        "compaction.friction=0.1",
+        expect=1,
+    )
+    assert table["status"].tolist() == ["unstable"]
+    guard = state.read_status(out / table["run_id"][0])["guard"]
+    assert guard["stage"] == "deposition", guard
+    assert guard["step"] <= 5000
+
+
 def test_a_stable_fixed_step_passes_every_guard(tmp_path):
     """The guards are not trigger-happy: dt = 0.25 sqrt(m_min / kn) (the default cap) runs to the end."""
     table = sweep_cmd(tmp_path / "c", "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=0.25")
