@@ -223,6 +223,12 @@ def _submit_slurm(cfg: config.Config, folder: Path, todo_ids: list[str]) -> None
     )
 
 
+def _flags(run_dir: Path) -> str:
+    """Warnings a completed run's numbers carry: 'drifting' when q/p still trends over the steady window."""
+    summary_ = store.read_attrs(run_dir / state.RESULT_FILE).get("summary", {})
+    return "drifting" if summary_.get("qp_drifting") else ""
+
+
 def _status_rows(folder: Path) -> tuple[list[dict], dict]:
     doc = campaign.read_resolved(folder)
     ids = [run["run_id"] for run in doc["runs"]]
@@ -245,6 +251,7 @@ def _status_rows(folder: Path) -> tuple[list[dict], dict]:
             "exit_code": st.get("exit_code"),
             "reason": st.get("reason", ""),
             "wall_time_s": st.get("wall_time_s", np.nan),
+            "flags": _flags(run_dir) if current == "completed" else "",
         }
         if tasks:
             row["slurm_task"] = task.get("task", "")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from . import fabric
+from . import fabric, uncertainty
 
 
 def stress_tensor(force: np.ndarray, branch: np.ndarray, area: float, thickness: float = 1.0) -> np.ndarray:
@@ -178,25 +178,6 @@ def mean_sem(values: np.ndarray) -> tuple[float, float]:
     return float(values.mean()), float(values.std(ddof=1) / np.sqrt(values.size))
 
 
-#: Batches of the batch-means standard error of a dense series' window mean.
-N_BATCHES = 16
-
-
-def batch_mean_sem(values: np.ndarray, n_batches: int = N_BATCHES) -> tuple[float, float]:
-    """Mean of a correlated series and its standard error by batch means (nan with fewer than 2 rows a batch).
-
-    The series is cut into ``n_batches`` contiguous batches; the batch means are treated as independent,
-    which holds when a batch is much longer than the series' correlation (a batch of the demo's window is
-    ~0.01 axial strain, ~30 breathing periods).
-    """
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    if values.size < 2 * n_batches:
-        return mean_sem(values)
-    batches = np.array_split(values, n_batches)
-    return float(values.mean()), float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(n_batches))
-
-
 def standing_wave(window: pd.DataFrame) -> dict:
     """Period (steps) and relative amplitude of the oscillation of the driven walls' stress in a window.
 
@@ -239,6 +220,12 @@ def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float
     start_strain
         Axial strain where the steady window begins (the window runs to the end).
 
+    Errors of the window means come from the series' integrated autocorrelation time
+    (``uncertainty.mean_error``, with ``qp_star_n_eff`` independent samples); ``qp_drift`` is the slope of
+    q/p against strain over the window (per unit strain) and ``qp_drifting`` flags a significant one;
+    ``steady_start_detected`` is the strain where MSER-5 puts the start of the steady state (reported
+    beside the configured window, not used to cut it).
+
     The contact-vs-wall comparison averages both over the same rows of the dense series (whole breathing
     periods, many of them): ``p_gap_steady``, ``q_gap_steady``; ``stress_gap_max`` and ``stress_gap_rms``
     are the instantaneous gaps on p in the window, which the sample's standing wave dominates.
@@ -253,7 +240,14 @@ def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float
         "n_series_steady": len(window),
     }
     for col, name in (("qp", "qp_star"), ("wall_qp", "wall_qp_star"), ("p", "p_star"), ("wall_sxx", "lateral_stress")):
-        out[name], out[name + "_sem"] = batch_mean_sem(window[col].to_numpy())
+        estimate = uncertainty.mean_error(window[col].to_numpy())
+        out[name], out[name + "_sem"] = estimate["mean"], estimate["sem"]
+        if col == "qp":
+            out["qp_star_tau_rows"], out["qp_star_n_eff"] = estimate["tau"], estimate["n_eff"]
+    trend = uncertainty.drift(window["strain"].to_numpy(), window["qp"].to_numpy())
+    out["qp_drift"], out["qp_drift_sem"], out["qp_drifting"] = trend["slope"], trend["slope_sem"], trend["drifting"]
+    start = uncertainty.mser_start(shear["qp"].to_numpy())
+    out["steady_start_detected"] = float(shear["strain"].iloc[start]) if len(shear) else float("nan")
     out["qp_star_snapshots"], out["qp_star_snapshots_sem"] = mean_sem(snaps["qp"].to_numpy())
     for col in ("solid_fraction", "coordination", *FABRIC_COLUMNS):
         if col in snaps:

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granscalp import reduce, store
+from granscalp import reduce, store, uncertainty
 
 
 def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
@@ -136,22 +136,12 @@ def test_steady_state_from_the_dense_series_and_fabric_from_the_snapshots():
     assert out["n_series_steady"] == len(window)
     assert out["qp_star"] == pytest.approx(window.mean())
     assert out["qp_star_snapshots"] == pytest.approx(qp[strain >= 0.15 - 1e-9].mean())
-    batches = [b.mean() for b in np.array_split(window, reduce.N_BATCHES)]
-    assert out["qp_star_sem"] == pytest.approx(np.std(batches, ddof=1) / np.sqrt(reduce.N_BATCHES))
+    assert out["qp_star_sem"] == pytest.approx(uncertainty.mean_error(window)["sem"])
+    assert out["qp_star_n_eff"] == pytest.approx(len(window) / out["qp_star_tau_rows"])
+    assert not out["qp_drifting"]
+    assert out["steady_start_detected"] == pytest.approx(0.15, abs=0.01)
     assert out["qp_peak"] == pytest.approx(0.51, abs=1e-3)
     # The wall stress oscillates with a period of 25 rows (2500 steps) and 10 % amplitude.
     assert out["wave_period_steps"] == pytest.approx(2500, rel=0.03)
     assert out["wave_amplitude"] == pytest.approx(0.1, rel=0.03)
     assert out["series_points_per_period"] == pytest.approx(25, rel=0.03)
-
-
-def test_batch_means_see_correlation_that_the_naive_error_misses():
-    """An AR(1) series with correlation 0.99: batch means give an error several times the naive one."""
-    rng = np.random.default_rng(3)
-    x = np.zeros(20000)
-    for i in range(1, x.size):
-        x[i] = 0.99 * x[i - 1] + rng.normal()
-    naive = reduce.mean_sem(x)[1]
-    batched = reduce.batch_mean_sem(x)[1]
-    # The variance of the mean is inflated by (1 + rho) / (1 - rho) = 199: the true error is ~14x the naive one.
-    assert 5 * naive < batched < 30 * naive
