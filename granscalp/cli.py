@@ -18,7 +18,7 @@ import click
 import numpy as np
 import pandas as pd
 
-from . import __version__, campaign, config, engine, guards, psd, slurm, state, store, summary, sweep
+from . import __version__, campaign, config, engine, guards, points, psd, slurm, state, store, summary, sweep
 from .errors import ConfigError, GranscalpError
 
 FORMATS = click.Choice(["table", "csv", "json"])
@@ -184,6 +184,7 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
             reporter.close()
         table = summary.build(folder)
         path = summary.write(folder, table)
+        points.write(folder, points.build(folder))
     current = table[table["run_id"].isin(by_id)]
     _emit(current[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
     click.echo(f"summary: {path}")
@@ -320,16 +321,24 @@ def status_cmd(folder: str, fmt: str) -> None:
 @main.command("summary")
 @click.argument("folder", type=click.Path(exists=True, file_okay=False))
 @click.option("--format", "fmt", type=FORMATS, default="table")
+@click.option(
+    "--by",
+    type=click.Choice(["run", "point"]),
+    default="run",
+    help="One row per run, or per point (runs differing only in seed: means, seed scatter, 95 % intervals).",
+)
 @handle_errors
-def summary_cmd(folder: str, fmt: str) -> None:
-    """Steady-state results of every run in FOLDER (also written to FOLDER/summary.csv)."""
-    _write_summary(Path(folder), fmt)
+def summary_cmd(folder: str, fmt: str, by: str) -> None:
+    """Steady-state results in FOLDER, by run or by point (written to FOLDER/summary.csv and points.csv)."""
+    _write_summary(Path(folder), fmt, by)
 
 
-def _write_summary(folder: Path, fmt: str) -> tuple[pd.DataFrame, Path]:
+def _write_summary(folder: Path, fmt: str, by: str = "run") -> tuple[pd.DataFrame, Path]:
     table = summary.build(folder)
     path = summary.write(folder, table)
-    _emit(table, fmt)
+    point_table = points.build(folder)
+    points.write(folder, point_table)
+    _emit(point_table if by == "point" else table, fmt)
     return table, path
 
 

@@ -111,9 +111,8 @@ def _vs_s(out: Path, table: pd.DataFrame, columns: list[tuple[str, str]], name: 
     fig, axes = plt.subplots(1, len(columns), figsize=(5.5 * len(columns), 4.2), squeeze=False)
     for ax, (col, label) in zip(axes[0], columns):
         for b, group in _by_b(table):
-            sem = group.get(col + "_sem")
             ax.errorbar(
-                group["s"], group[col], yerr=None if sem is None else sem, marker="o", capsize=3, label=f"b = {b:g}"
+                group["s"], group[col], yerr=group.get(col + "_ci95"), marker="o", capsize=3, label=f"b = {b:g}"
             )
         ax.set_xlabel("size span $s$")
         ax.set_ylabel(label)
@@ -123,12 +122,20 @@ def _vs_s(out: Path, table: pd.DataFrame, columns: list[tuple[str, str]], name: 
 
 
 def strength_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
-    """Fig. 3: (q/p)* against s, one series per b, error bars the standard error."""
-    return _vs_s(out, table, [("qp_star", r"$(q/p)^*$")], "fig3_qp_star_vs_s", "Steady-state shear strength")
+    """Fig. 3: (q/p)* against s, one series per b; error bars: 95 % intervals of the points (seed scatter
+    included where a point has replicates, else the run's own autocorrelation-time error)."""
+    return _vs_s(
+        out,
+        table,
+        [("qp_star", r"$(q/p)^*$")],
+        "fig3_qp_star_vs_s",
+        "Steady-state shear strength (95 % intervals of the points)",
+    )
 
 
 def anisotropies_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
-    """Fig. 5: (a) a_c and a_ln, (b) a_fn and a_ft, steady-state means against s, one series per b."""
+    """Fig. 5: (a) a_c and a_ln, (b) a_fn and a_ft, steady-state point means against s, one series per b,
+    with 95 % intervals."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     panels = (
         (axes[0], (("a_c", "o", "-"), ("a_ln", "s", "--")), "(a) contacts and branches"),
@@ -140,7 +147,7 @@ def anisotropies_vs_s(out: Path, table: pd.DataFrame) -> list[Path]:
                 ax.errorbar(
                     group["s"],
                     group[name],
-                    yerr=group.get(name + "_sem"),
+                    yerr=group.get(name + "_ci95"),
                     marker=marker,
                     ls=style,
                     color=f"C{i}",
@@ -198,14 +205,13 @@ def packing(out: Path, path: Path, key: str, name: str, title: str, forces: bool
 
 def plot_campaign(out: Path) -> list[Path]:
     """Every figure of the campaign in ``out``; returns the files written."""
-    from . import summary
+    from . import points
 
     out = Path(out)
     runs = _completed(out)
     if not runs:
         return []
-    table = summary.build(out)
-    table = table[table["status"] == "completed"]
+    table = points.build(out)
     paths = grading_curves(out, runs) + qp_vs_strain(out, runs) + strength_vs_s(out, table)
     if "a_c" in table and table["a_c"].notna().any():
         paths += anisotropies_vs_s(out, table) + eq6_check(out, runs)

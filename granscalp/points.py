@@ -1,0 +1,93 @@
+"""Points of a campaign: runs that differ only in their seed, pooled with seed-to-seed scatter.
+
+A point is one setting of every non-seed parameter.  For each steady-state quantity the point table gives
+the mean over its completed replicates, the between-seed standard deviation, and a 95 % confidence
+interval of the mean that includes that scatter:
+
+* n >= 2 replicates: t_{0.975, n-1} sd / sqrt(n) (the between-seed sd already holds each run's own
+  time-averaging noise, so nothing is added to it);
+* n = 1: 1.96 times the run's own standard error (``<q>_sem``: the autocorrelation-time error of its
+  window), flagged ``seed_scatter: false`` because no seed scatter was measured.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from . import campaign, summary
+from .state import write_atomic
+from .sweep import params_hash
+
+#: Steady-state quantities pooled per point (each with its ``_sem`` in the run summary).
+QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
+
+
+def point_key(params: dict) -> str:
+    """The id of a run's point: the hash of its parameters with the seed left out."""
+    unseeded = copy.deepcopy(params)
+    unseeded["sample"]["seed"] = None
+    return params_hash(unseeded)[:10]
+
+
+def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> pd.DataFrame:
+    """Pool completed runs by point.
+
+    Parameters
+    ----------
+    runs
+        Summary rows (``summary.build``) of completed runs: ``run_id``, each quantity and its ``_sem``,
+        ``wall_time_s`` (s).
+    keys
+        Point id of each run, indexed like ``runs``.
+    labels
+        Point id -> the point's swept values (seed left out), the columns that name it.
+    """
+    rows = []
+    for key, group in runs.groupby(keys, sort=False):
+        n = len(group)
+        row = {"point": key, **labels[key], "n_replicates": n, "seed_scatter": n >= 2}
+        row["cpu_time_s"] = float(group["wall_time_s"].sum())  # one single-threaded engine per run
+        for q in QUANTITIES:
+            if q not in group:
+                continue
+            values = group[q].to_numpy(dtype=float)
+            values = values[np.isfinite(values)]
+            row[q] = float(values.mean()) if values.size else np.nan
+            if values.size >= 2:
+                sd = float(values.std(ddof=1))
+                row[f"{q}_sd_seeds"] = sd
+                row[f"{q}_ci95"] = float(stats.t.ppf(0.975, values.size - 1) * sd / np.sqrt(values.size))
+            else:
+                row[f"{q}_sd_seeds"] = np.nan
+                sem = group[f"{q}_sem"].iloc[0] if f"{q}_sem" in group else np.nan
+                row[f"{q}_ci95"] = float(1.96 * sem)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def build(out: Path) -> pd.DataFrame:
+    """The point table of the campaign in ``out`` (completed runs of the current sweep only)."""
+    doc = campaign.read_resolved(out)
+    runs = summary.build(out)
+    keys, labels = {}, {}
+    for run in doc["runs"]:
+        key = point_key(run["params"])
+        keys[run["run_id"]] = key
+        sample = run["params"]["sample"]
+        named = ("sample.seed", "sample.size_span", "sample.shape_a", "sample.shape_b")
+        swept = {k: v for k, v in run["swept"].items() if k not in named}
+        labels[key] = {"s": sample["size_span"], "a": sample["shape_a"], "b": sample["shape_b"], **swept}
+    done = runs[(runs["status"] == "completed") & runs["run_id"].isin(keys)]
+    return aggregate(done, done["run_id"].map(keys), labels)
+
+
+def write(out: Path, table: pd.DataFrame) -> Path:
+    """Write ``points.csv`` atomically and return its path."""
+    path = Path(out) / "points.csv"
+    write_atomic(path, table.to_csv(index=False))
+    return path
