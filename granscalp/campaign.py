@@ -159,6 +159,11 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
     summary["n_particles"] = int(len(snapshots[0]["bodies"]))
     summary["wall_time_s"] = wall_time_s
+    target = engine_info.get("target") or {}
+    summary["qp_star_ci95"] = 1.96 * summary["qp_star_sem"]
+    summary["target_ci"] = target.get("target_ci")
+    summary["target_met"] = bool(target.get("met")) if target.get("target_ci") is not None else None
+    summary["strain_reached"] = target.get("stop_strain")
     attrs = {
         "run_id": spec.run_id,
         "params": spec.params,

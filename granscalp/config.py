@@ -230,6 +230,14 @@ class Loading:
     axial_strain: float = _f(0.3, Number(lo=0.0, hi=0.9, lo_open=True), "final axial strain")
     export_interval: float = _f(0.01, POSITIVE, "axial strain between contact exports")
     steady_state_start: float = _f(0.15, Number(lo=0.0), "axial strain where the steady window starts")
+    target_ci: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "stop the shear once the 95 % half-width of (q/p)* reaches this (absolute); null: run to axial_strain",
+    )
+    min_independent_samples: int = _f(
+        30, POSITIVE_INT, "independent samples (n / tau) the window needs before target_ci may stop a run"
+    )
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,8 @@ PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150
 #: The scripts run inside YADE ship as package data (``granscalp/yade_scripts``).
 SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent / "yade_scripts"))
 SCRIPT_NAME = "biaxial.py"
+#: Every file the engine runs (copied into each run folder): the script and the statistics it imports.
+SCRIPT_FILES = (SCRIPT_NAME, "steady.py")
 
 
 def script_path() -> Path:
@@ -41,8 +43,11 @@ def script_path() -> Path:
 
 @functools.cache
 def script_hash() -> str:
-    """SHA-256 (hex) of the engine script: part of a packing's key and of each run's provenance."""
-    return hashlib.sha256(script_path().read_bytes()).hexdigest()
+    """SHA-256 (hex) of the engine's files: part of a packing's key and of each run's provenance."""
+    digest = hashlib.sha256(script_path().read_bytes())
+    for name in SCRIPT_FILES[1:]:
+        digest.update((SCRIPT_DIR / name).read_bytes())
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,8 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
     data = json.loads(json.dumps(engine_input))
     data["engine"]["module_path"] = build.module_path
     shutil.copyfile(script_path(), run_dir / SCRIPT_NAME)
+    for name in SCRIPT_FILES[1:]:
+        shutil.copyfile(SCRIPT_DIR / name, run_dir / name)
     tmp = run_dir / "params.json.tmp"
     tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(run_dir / "params.json")

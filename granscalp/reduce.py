@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from . import fabric, uncertainty
+from .yade_scripts import steady
 
 
 def stress_tensor(force: np.ndarray, branch: np.ndarray, area: float, thickness: float = 1.0) -> np.ndarray:
@@ -50,8 +51,7 @@ def invariants(sxx, syy, sxy) -> tuple:
     p = (sigma_1 + sigma_2) / 2 and q = (sigma_1 - sigma_2) / 2: the one definition tables and figures use.
     """
     sxx, syy, sxy = (np.asarray(v, dtype=float) for v in (sxx, syy, sxy))
-    p = 0.5 * (sxx + syy)
-    q = np.hypot(0.5 * (sxx - syy), sxy)
+    p, q = steady.p_q(sxx, syy, sxy)
     theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy) % np.pi
     with np.errstate(divide="ignore", invalid="ignore"):
         qp = np.where(p > 0, q / p, np.nan)

@@ -36,7 +36,14 @@ from .sweep import params_hash
 #: Parameters that only the shear stage reads: sweeping them reuses the packing.
 SHEAR_ONLY = {
     "material": {"friction"},
-    "loading": {"inertial_number", "axial_strain", "export_interval", "steady_state_start"},
+    "loading": {
+        "inertial_number",
+        "axial_strain",
+        "export_interval",
+        "steady_state_start",
+        "target_ci",
+        "min_independent_samples",
+    },
     "effects": {"energy_tracking", "exports"},
     "engine": {"history_period"},
 }

@@ -4,64 +4,27 @@
   rule of OpenKIM's kim-convergence ``run_length_control``: the truncation point that minimizes the
   squared standard error of the remaining batch means, searched over the first half of the series.
 * The standard error of the mean uses the integrated autocorrelation time tau (in rows), estimated with
-  Sokal's automated window (``emcee.autocorr.integrated_time``, small, maintained, numpy only):
-  sem = std * sqrt(tau / n), and n_eff = n / tau independent samples.  Blocking (Flyvbjerg-Petersen)
-  needs a plateau judged by eye or by heuristics on short series; the windowed tau is one number with
-  a known bias and is what kim-convergence's ``uncorrelated_samples`` also builds on.
+  Sokal's automated window (the algorithm of ``emcee.autocorr.integrated_time``; the test suite checks
+  they agree): sem = std sqrt(tau / n), and n_eff = n / tau independent samples.  Blocking
+  (Flyvbjerg-Petersen) needs a plateau judged by eye or by heuristics on short series; the windowed tau
+  is one number with a known bias and is what kim-convergence's ``uncorrelated_samples`` also builds on.
+  These live in ``yade_scripts/steady.py`` (numpy only), so that the engine's stopping rule
+  (``loading.target_ci``) uses the very lines the host reports with.
 * Drift: the least-squares slope of the series against its abscissa (axial strain), with its standard
-  error inflated by tau (the residuals are as correlated as the series); ``drifting`` when the slope is
-  more than 1.96 standard errors from zero (5 % nominal false-alarm rate, tested).
+  error inflated by tau of the residuals; ``drifting`` when the slope is more than 1.96 standard errors
+  from zero (5 % nominal false-alarm rate, tested).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from emcee.autocorr import integrated_time
 
-#: Rows a batch of MSER-m.
-MSER_BATCH = 5
+from .yade_scripts.steady import autocorrelation_time, mean_error, mser_start
+
+__all__ = ["DRIFT_Z", "autocorrelation_time", "drift", "mean_error", "mser_start"]
+
 #: Two-sided 5 % threshold of the drift test, in standard errors.
 DRIFT_Z = 1.96
-
-
-def autocorrelation_time(values: np.ndarray) -> float:
-    """Integrated autocorrelation time of ``values`` (rows; >= 1), Sokal's window with c = 5."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 4 or np.ptp(values) == 0:
-        return 1.0
-    return max(1.0, float(integrated_time(values, c=5, tol=0, quiet=True)[0]))
-
-
-def mean_error(values: np.ndarray) -> dict:
-    """Mean, its standard error (from tau), tau (rows) and the effective number of independent samples."""
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    n = values.size
-    if n < 2:
-        return {"mean": float(values.mean()) if n else np.nan, "sem": np.nan, "tau": np.nan, "n_eff": float(n)}
-    tau = autocorrelation_time(values)
-    return {
-        "mean": float(values.mean()),
-        "sem": float(values.std(ddof=1) * np.sqrt(tau / n)),
-        "tau": tau,
-        "n_eff": n / tau,
-    }
-
-
-def mser_start(values: np.ndarray, batch: int = MSER_BATCH) -> int:
-    """MSER-m truncation point: the row index where the steady state starts (a multiple of ``batch``)."""
-    values = np.asarray(values, dtype=float)
-    n_batches = values.size // batch
-    if n_batches < 4:
-        return 0
-    means = values[: n_batches * batch].reshape(n_batches, batch).mean(axis=1)
-    best, best_d = np.inf, 0
-    for d in range(n_batches // 2 + 1):
-        rest = means[d:]
-        stat = rest.var() / rest.size
-        if stat < best:
-            best, best_d = stat, d
-    return best_d * batch
 
 
 def drift(x: np.ndarray, values: np.ndarray, tau: float | None = None) -> dict:

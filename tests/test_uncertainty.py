@@ -60,3 +60,13 @@ def test_mser_finds_the_end_of_a_transient():
     start = uncertainty.mser_start(series)
     assert 300 <= start <= 500, start
     assert uncertainty.mser_start(0.28 + 0.01 * ar1(rng, n, 0.5)) < 200  # nothing to cut: little cut
+
+
+def test_the_autocorrelation_time_is_emcees():
+    """yade_scripts/steady.py re-states emcee's Sokal window (YADE's interpreter has no emcee): same numbers."""
+    from emcee.autocorr import integrated_time
+
+    rng = np.random.default_rng(8)
+    for phi in (0.5, 0.9, 0.98):
+        x = ar1(rng, 3000, phi)
+        assert uncertainty.autocorrelation_time(x) == pytest.approx(integrated_time(x, c=5, tol=0, quiet=True)[0])

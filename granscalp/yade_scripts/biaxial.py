@@ -57,6 +57,7 @@ sys.path.insert(1, PARAMS["engine"]["module_path"])
 
 import fcntl  # noqa: E402
 
+import steady  # noqa: E402  (copied beside this script; numpy only)
 import yade  # noqa: E402
 import yade.config  # noqa: E402
 import yade.wrapper as W  # noqa: E402
@@ -490,11 +491,49 @@ class Biaxial:
             if strain >= self.next_export - 1e-12:
                 self.export_snapshot(strain, forces)
                 self.next_export += float(self.p["loading"]["export_interval"])
+            if self.target_ci is not None and strain >= self.window_start:
+                self.check_target(stage_step, strain)
             if strain >= float(self.p["loading"]["axial_strain"]):
                 self.finished = True
                 O.pause()
         self.set_lateral_forces(vertical_too=(self.stage in ("compaction",)))
         self.maybe_progress()
+
+    #: Each stopping check waits until the window is this many times longer than at the previous one.
+    TARGET_GROWTH = 1.5
+
+    def check_target(self, stage_step, strain):
+        """Stop the shear once the 95 % half-width of the window's mean q/p reaches ``loading.target_ci``.
+
+        Checked at window lengths growing by TARGET_GROWTH (a sequential rule checked ever more rarely,
+        to limit the optimism of stopping at a lucky moment), from the first check with at least
+        10 x ``min_independent_samples`` rows; it may stop only with n / tau >= min_independent_samples.
+        """
+        if self.window_step0 is None:
+            self.window_step0 = stage_step
+            self.target_due = stage_step + 10 * self.min_n_eff * int(self.p["engine"]["history_period"])
+        if stage_step < self.target_due:
+            return
+        rows = [r for r in self.history if r[0] == STAGES.index("shear") and r[4] >= self.window_start]
+        a = np.asarray(rows, dtype=float)
+        p, q = steady.p_q(a[:, 14], a[:, 15], a[:, 16])
+        estimate = steady.mean_error(q / p)
+        half = 1.96 * estimate["sem"]
+        self.target_checks.append(
+            {
+                "strain": strain,
+                "rows": len(rows),
+                "half_width": half,
+                "n_eff": estimate["n_eff"],
+                "qp_star": estimate["mean"],
+            }
+        )
+        if estimate["n_eff"] >= self.min_n_eff and half <= self.target_ci:
+            self.target_met = True
+            self.finished = True
+            O.pause()
+        length = stage_step - self.window_step0
+        self.target_due = self.window_step0 + int(math.ceil(self.TARGET_GROWTH * max(length, 1)))
 
     # ------------------------------------------------------------ guards
     def check_guards(self, forces):
@@ -837,6 +876,10 @@ class Biaxial:
             w.state.vel = Vector3(0, sign * 0.5 * velocity, 0)
         self.set_lateral_forces(vertical_too=False)
         self.next_export = float(loading["export_interval"])
+        self.target_ci = loading.get("target_ci")
+        self.min_n_eff = int(loading.get("min_independent_samples", 30))
+        self.window_start = float(loading["steady_state_start"])
+        self.window_step0, self.target_due, self.target_checks, self.target_met = None, 0, [], False
         O.run(10**12, True)
         self.raise_failure()
         if not self.finished:
@@ -866,6 +909,12 @@ class Biaxial:
                 "threads": O.numThreads,
                 "n_snapshots": self.snapshot_index,
                 "task_runs": self.task_runs,
+                "target": {
+                    "target_ci": self.target_ci,
+                    "met": self.target_met,
+                    "checks": self.target_checks,
+                    "stop_strain": self.axial_strain(),
+                },
                 "engines": [type(e).__name__ for e in O.engines],
             },
         )
