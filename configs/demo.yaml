@@ -1,5 +1,5 @@
 # Demo campaign (make campaign): the paper's study in miniature.
-# 6 runs of ~1000 disks, sheared to 30 % axial strain; ~10 min on 2 cores.
+# 6 runs of ~1000 disks, sheared to 30 % axial strain; ~6 min on 2 cores.
 campaign:
   name: demo
   out: runs/demo
