@@ -27,6 +27,7 @@ from .config import Analysis, Config, Guards, normal_stiffness
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, params_hash
+from .yade_scripts import steady
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
@@ -160,7 +161,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     summary["n_particles"] = int(len(snapshots[0]["bodies"]))
     summary["wall_time_s"] = wall_time_s
     target = engine_info.get("target") or {}
-    summary["qp_star_ci95"] = 1.96 * summary["qp_star_sem"]
+    summary["qp_star_ci95"] = steady.Z95 * summary["qp_star_sem"]
     summary["target_ci"] = target.get("target_ci")
     summary["target_met"] = bool(target.get("met")) if target.get("target_ci") is not None else None
     summary["strain_reached"] = target.get("stop_strain")

@@ -29,8 +29,9 @@ PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150
 #: The scripts run inside YADE ship as package data (``granscalp/yade_scripts``).
 SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent / "yade_scripts"))
 SCRIPT_NAME = "biaxial.py"
-#: Every file the engine runs (copied into each run folder): the script and the statistics it imports.
-SCRIPT_FILES = (SCRIPT_NAME, "steady.py")
+#: Every file the engine runs (copied into each run folder): the script, the statistics and the export
+#: column names it imports.
+SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py")
 
 
 def script_path() -> Path:

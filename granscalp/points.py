@@ -22,6 +22,7 @@ from scipy import stats
 from . import campaign, summary
 from .state import write_atomic
 from .sweep import params_hash
+from .yade_scripts import steady
 
 #: Steady-state quantities pooled per point (each with its ``_sem`` in the run summary).
 QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
@@ -65,7 +66,7 @@ def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> p
             else:
                 row[f"{q}_sd_seeds"] = np.nan
                 sem = group[f"{q}_sem"].iloc[0] if f"{q}_sem" in group else np.nan
-                row[f"{q}_ci95"] = float(1.96 * sem)
+                row[f"{q}_ci95"] = float(steady.Z95 * sem)
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -72,7 +72,7 @@ def wall_stresses(walls, thickness: float = 1.0) -> tuple:
 
 def _stress_columns(sxx, syy, sxy, wall_sxx, wall_syy) -> dict:
     s1, s2, theta, p, q, qp = invariants(sxx, syy, sxy)
-    _, _, _, wall_p, wall_q, wall_qp = invariants(wall_sxx, wall_syy, 0.0 * np.asarray(wall_sxx))
+    _, _, _, wall_p, wall_q, wall_qp = invariants(wall_sxx, wall_syy, 0.0)  # frictionless walls: no shear
     return {
         "sxx": sxx,
         "syy": syy,
@@ -184,10 +184,11 @@ def standing_wave(window: pd.DataFrame) -> dict:
     The vertical wall stress over its window mean, less a linear trend; the period is that of the highest
     peak of its periodogram among periods shorter than an eighth of the window (longer ones are the slow
     drift of the shear, not the wave), the amplitude is
-    sqrt(2) times its rms (a sine's amplitude).  ``contact_rms`` is the same rms for the contact syy.
+    sqrt(2) times its rms (a sine's amplitude).  ``contact_syy_rms`` is the same rms for the contact syy.
     """
     if len(window) < 16:
-        return {"wave_period_steps": np.nan, "wave_amplitude": np.nan, "contact_syy_rms": np.nan}
+        keys = ("wave_period_steps", "wave_amplitude", "contact_syy_rms", "series_points_per_period")
+        return dict.fromkeys(keys, np.nan)
     steps = window["step"].to_numpy(dtype=float)
 
     def relative(values):

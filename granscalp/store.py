@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import EngineError
+from .yade_scripts import exports
 
 N_WALLS = 4
 CONTACT_COLUMNS = [
@@ -53,16 +54,12 @@ CONTACT_COLUMNS = [
     "overlap",
     "wall",
 ]
-BODY_COLUMNS = ["id", "x", "y", "r", "vx", "vy", "wz", "fx", "fy"]
-STAGES = ("placement", "compaction", "shear", "deposition")
-
-
-#: What the host reads from the engine's files, by name (``yade_scripts/biaxial.py`` names its columns).
-ENGINE_CONTACT_COLUMNS = (
-    "id1", "id2", "x1", "y1", "x2", "y2", "r1", "r2", "nx", "ny", "cx", "cy", "fnx", "fny", "ftx", "fty", "overlap",
-)  # fmt: skip
-ENGINE_WALL_COLUMNS = ("position", "force")
-EXPORT_FORMAT = 2
+#: The engine's tables and stages, by name: one definition shared with the engine (yade_scripts/exports.py).
+BODY_COLUMNS = list(exports.BODY_COLUMNS)
+STAGES = exports.STAGES
+ENGINE_CONTACT_COLUMNS = exports.CONTACT_COLUMNS
+ENGINE_WALL_COLUMNS = exports.WALL_COLUMNS
+EXPORT_FORMAT = exports.EXPORT_FORMAT
 
 
 def _named(z, name: str, required: tuple[str, ...], path: Path) -> dict[str, np.ndarray]:

@@ -61,6 +61,14 @@ import steady  # noqa: E402  (copied beside this script; numpy only)
 import yade  # noqa: E402
 import yade.config  # noqa: E402
 import yade.wrapper as W  # noqa: E402
+from exports import (  # noqa: E402  (copied beside this script: the column names the host reads)
+    BODY_COLUMNS,
+    CONTACT_COLUMNS,
+    EXPORT_FORMAT,
+    HISTORY_COLUMNS,
+    STAGES,
+    WALL_COLUMNS,
+)
 from yade import utils  # noqa: E402
 from yade.minieigenHP import Vector3  # noqa: E402
 
@@ -121,62 +129,6 @@ def instantiate(spec, **extra):
 O = yade.Omega()
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
 WALL_AXES = ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1))
-#: Stage codes of the exports (the host reads the names from each file's meta).
-STAGES = ("placement", "compaction", "shear", "deposition")
-#: Version of the export format: each file names its columns and this version.
-EXPORT_FORMAT = 2
-#: Columns of the contact table of a snapshot: ids, centres (m), radii (m; 0 for a wall), unit normal
-#: (from body 1 to body 2), contact point (m), normal and tangential force on body 2 as the law applied
-#: them (N; the normal force includes the viscous part), overlap (m).
-CONTACT_COLUMNS = (
-    "id1",
-    "id2",
-    "x1",
-    "y1",
-    "x2",
-    "y2",
-    "r1",
-    "r2",
-    "nx",
-    "ny",
-    "cx",
-    "cy",
-    "fnx",
-    "fny",
-    "ftx",
-    "fty",
-    "overlap",
-)
-#: Bodies: id, centre (m), radius (m), velocities (m/s, rad/s; nan unless exported), YADE's total force (N).
-BODY_COLUMNS = ("id", "x", "y", "r", "vx", "vy", "wz", "fx", "fy")
-#: Walls of a snapshot, one row each (left, right, bottom, top): position along the wall's axis (m),
-#: YADE's own contact force on the wall along that axis (N: its force container less the applied force).
-WALL_COLUMNS = ("position", "force")
-#: The dense series, one row every ``engine.history_period`` steps of every stage: stage code, step, step
-#: within the stage, time (s), axial strain, time step (s), wall positions (m), YADE's contact force on each
-#: wall (N), contact stress over all contacts (Pa, compression positive; as granscalp.reduce defines it),
-#: real contacts, kinetic energy (J).
-HISTORY_COLUMNS = (
-    "stage",
-    "step",
-    "stage_step",
-    "time",
-    "strain",
-    "dt",
-    "x_left",
-    "x_right",
-    "y_bottom",
-    "y_top",
-    "f_left",
-    "f_right",
-    "f_bottom",
-    "f_top",
-    "sxx",
-    "syy",
-    "sxy",
-    "n_contacts",
-    "kinetic",
-)
 
 
 def contact_force(phys):
@@ -382,10 +334,9 @@ class Biaxial:
             forces[wid] = float(O.forces.f(wid, sync=True)[axis] - self.applied[wid][axis])
         return forces
 
-    def wall_stress(self, forces=None):
-        """Boundary stresses sxx, syy (Pa, compression positive) from the wall forces."""
+    def wall_stress(self, f):
+        """Boundary stresses sxx, syy (Pa, compression positive) from the wall forces ``f`` (N)."""
         x0, x1, y0, y1 = self.box()
-        f = self.wall_forces() if forces is None else forces
         width, height = x1 - x0, y1 - y0
         sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * self.thickness)
         if self.gravity:
@@ -448,6 +399,7 @@ class Biaxial:
         """
         self.stage = name
         self.stage_start = O.iter
+        self.last_wall_forces = None
         periods = {"guards": int(self.guards["check_period"])}
         if "history" in self.p["scene"]["exports"]:
             periods["history"] = int(self.p["engine"]["history_period"])
@@ -496,7 +448,7 @@ class Biaxial:
             if strain >= float(self.p["loading"]["axial_strain"]):
                 self.finished = True
                 O.pause()
-        self.set_lateral_forces(vertical_too=(self.stage in ("compaction",)))
+        self.set_lateral_forces(vertical_too=self.stage == "compaction")
         self.maybe_progress()
 
     #: Each stopping check waits until the window is this many times longer than at the previous one.
@@ -514,11 +466,13 @@ class Biaxial:
             self.target_due = stage_step + 10 * self.min_n_eff * int(self.p["engine"]["history_period"])
         if stage_step < self.target_due:
             return
-        rows = [r for r in self.history if r[0] == STAGES.index("shear") and r[4] >= self.window_start]
+        stage, strain_col = HISTORY_COLUMNS.index("stage"), HISTORY_COLUMNS.index("strain")
+        shear = STAGES.index("shear")
+        rows = [r for r in self.history if r[stage] == shear and r[strain_col] >= self.window_start]
         a = np.asarray(rows, dtype=float)
-        p, q = steady.p_q(a[:, 14], a[:, 15], a[:, 16])
+        p, q = steady.p_q(*(a[:, HISTORY_COLUMNS.index(c)] for c in ("sxx", "syy", "sxy")))
         estimate = steady.mean_error(q / p)
-        half = 1.96 * estimate["sem"]
+        half = steady.Z95 * estimate["sem"]
         self.target_checks.append(
             {
                 "strain": strain,
@@ -804,7 +758,10 @@ class Biaxial:
         O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
         self.raise_failure()
         if not self.compacted:
-            self.check_compaction(self.wall_forces())  # raises with the wall stresses once max_steps is reached
+            # Raises with the wall stresses once max_steps is reached: the forces of the controller's last call
+            # (after it the applied forces changed, so reading them now would mix two steps), or, if it never
+            # ran in this stage, the forces now (the applied ones are still those set before the run).
+            self.check_compaction(self.last_wall_forces or self.wall_forces())
             raise RuntimeError("compaction stopped before converging")
         self.prep_info["compaction_steps"] = O.iter - self.stage_start
         self.timings["compaction_s"] = time.time() - t0

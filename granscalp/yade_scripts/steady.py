@@ -15,6 +15,8 @@ import numpy as np
 
 #: Sokal's window constant: the window is the smallest M with M >= C tau(M).
 SOKAL_C = 5.0
+#: Half-width of a 95 % interval, in standard errors (normal): the stopping rule and every reported interval.
+Z95 = 1.96
 #: Rows a batch of MSER-m.
 MSER_BATCH = 5
 
