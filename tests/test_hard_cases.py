@@ -63,6 +63,25 @@ def test_a_blow_up_during_deposition_is_caught_in_deposition(tmp_path):
     assert guard["step"] <= 5000
 
 
+@pytest.mark.parametrize(
+    ("override", "guard"),
+    [
+        ("guards.max_overlap=1e-9", "overlap"),
+        ("guards.max_kinetic_ratio=1e-30", "kinetic_energy"),
+        ("guards.min_timestep_ratio=2", "timestep_collapsed"),
+    ],
+)
+def test_each_guard_trips_when_its_own_threshold_is_crossed(tmp_path, override, guard):
+    """Each guard's own test runs (on YADE's C++ reductions): a threshold no run can meet trips it at the
+    first check of the first stage."""
+    out = tmp_path / "c"
+    table = sweep_cmd(out, "--set", "sweep.grid.s=[0.4]", "--set", override, expect=1)
+    assert table["status"].tolist() == ["unstable"]
+    diagnostic = state.read_status(out / table["run_id"][0])["guard"]
+    assert diagnostic["guard"] == guard, diagnostic
+    assert diagnostic["stage"] == "compaction"
+
+
 def test_a_stable_fixed_step_passes_every_guard(tmp_path):
     """The guards are not trigger-happy: dt = 0.25 sqrt(m_min / kn) (the default cap) runs to the end."""
     table = sweep_cmd(tmp_path / "c", "--set", "sweep.grid.s=[0.4]", "--set", "engine.fixed_timestep=0.25")

@@ -70,3 +70,14 @@ def test_the_autocorrelation_time_is_emcees():
     for phi in (0.5, 0.9, 0.98):
         x = ar1(rng, 3000, phi)
         assert uncertainty.autocorrelation_time(x) == pytest.approx(integrated_time(x, c=5, tol=0, quiet=True)[0])
+
+
+def test_granscalp_status_flags_a_drifting_run(tmp_path):
+    """The drift flag reaches `granscalp status` (its flags column), and only for a drifting run."""
+    from granscalp import cli, state, store
+
+    for name, drifting in (("steady", False), ("drifting", True)):
+        run_dir = tmp_path / name
+        run_dir.mkdir()
+        store.write_run(run_dir / state.RESULT_FILE, {"summary": {"qp_drifting": drifting}}, [], {})
+        assert cli._flags(run_dir) == ("drifting" if drifting else "")
