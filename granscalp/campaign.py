@@ -46,7 +46,12 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
         "execution": {"jobs": cfg.execution.jobs, "timeout_s": cfg.execution.timeout_s},
         "analysis": dataclasses.asdict(cfg.analysis),
         "guards": dataclasses.asdict(cfg.guards),
-        "sweep": {"grid": cfg.sweep.grid, "replicates": cfg.sweep.replicates},
+        "sweep": {
+            "grid": cfg.sweep.grid,
+            "replicates": cfg.sweep.replicates,
+            "target_ci": cfg.sweep.target_ci,
+            "max_replicates": cfg.sweep.max_replicates,
+        },
         "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],
     }
     write_atomic(out / "campaign.yaml", yaml.safe_dump(doc, sort_keys=False))

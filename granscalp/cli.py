@@ -7,7 +7,6 @@ shows the traceback instead.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import itertools
 import signal
@@ -18,7 +17,20 @@ import click
 import numpy as np
 import pandas as pd
 
-from . import __version__, campaign, config, engine, guards, points, psd, slurm, state, store, summary, sweep
+from . import (
+    __version__,
+    campaign,
+    config,
+    engine,
+    plan,
+    points,
+    psd,
+    slurm,
+    state,
+    store,
+    summary,
+    sweep,
+)
 from .errors import ConfigError, GranscalpError
 
 FORMATS = click.Choice(["table", "csv", "json"])
@@ -81,7 +93,7 @@ def main(debug: bool) -> None:
     """granscalp: PSD sweeps of 2D biaxial DEM tests with YADE."""
 
 
-@main.command("sweep")
+@main.command("sweep", short_help="Run (or resume) every run of a campaign.")
 @click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
 @click.option("--out", type=click.Path(file_okay=False), help="Output folder (default: campaign.out).")
@@ -93,8 +105,6 @@ def main(debug: bool) -> None:
 @handle_errors
 def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry_run) -> None:
     """Expand CONFIG's sweep and run every run not yet complete (re-running resumes)."""
-    from . import launcher, progress
-
     cfg = config.load(config_path, overrides)
     folder = campaign.out_dir(cfg, out)
     backend = backend or cfg.execution.backend
@@ -114,74 +124,28 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
             pd.DataFrame([{"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"]} for r in first]), "table"
         )
         return
-    runs = sweep.expand(cfg)
     if folder.exists() and not folder.is_dir():
         raise ConfigError(f"--out: expected a folder, got a file {folder}")
-    by_id = {r.run_id: r for r in runs}
-    todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
-    limits = dataclasses.asdict(cfg.guards)
-    refusals = {i: reason for i in todo_ids if (reason := guards.refusal(by_id[i].params, limits))}
+    target = cfg.sweep.target_ci
     if dry_run:
-        rows = [
-            {
-                "run_id": r.run_id,
-                **r.swept,
-                "seed": r.params["sample"]["seed"],
-                "action": ("refuse" if r.run_id in refusals else "run")
-                if r.run_id in todo_ids
-                else f"skip ({skipped[r.run_id]})",
-            }
-            for r in runs
-        ]
-        click.echo(f"{len(runs)} runs in {folder}, {len(todo_ids)} to run (dry run: nothing written)")
-        _emit(pd.DataFrame(rows), "table")
-        for run_id, reason in refusals.items():
-            click.echo(f"refused {run_id}: {reason}")
-        click.echo("\n" + "\n".join(_scene_lines(runs)))
-        if backend == "slurm" and todo_ids:
-            resources = _resources(cfg)
-            tasks = folder / slurm.SLURM_DIR / "tasks-<stamp>.txt"
-            click.echo("\n# job script\n" + slurm.script(folder, tasks, len(todo_ids), resources))
-            command = slurm.submit_command(
-                folder / slurm.SLURM_DIR / "array-<stamp>.sh",
-                cfg.slurm.job_name or cfg.campaign.name,
-                folder / slurm.SLURM_DIR / "logs",
-            )
-            click.echo("# submit command\n" + " ".join(command))
+        _print_dry_run(cfg, folder, plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder)), backend)
         return
     build = engine.find_build(cfg.engine.build)
     folder.mkdir(parents=True, exist_ok=True)
     with state.campaign_lock(folder):
-        campaign.write_resolved(folder, cfg, runs, build)
-        # Plan again under the lock: the folder's state is now ours alone.
-        todo_ids, skipped = state.plan(list(by_id), folder, retry_failed, cfg.execution.max_attempts)
-        for run_id in todo_ids:
-            if run_id in refusals:
-                state.write_status(folder / run_id, status="refused", reason=refusals[run_id])
-                click.echo(f"refused {run_id}: {refusals[run_id]}", err=True)
-        todo_ids = [i for i in todo_ids if i not in refusals]
-        if backend == "slurm":
-            _submit_slurm(cfg, folder, todo_ids)
-            return
-        reporter = progress.make_reporter()
-        reporter.started(len(todo_ids), len(runs) - len(todo_ids) - len(set(refusals) & set(by_id)))
-        previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
-        try:
-            launcher.run_local(
-                [by_id[i] for i in todo_ids],
-                folder,
-                jobs or cfg.execution.jobs,
-                reporter,
-                timeout_s=cfg.execution.timeout_s,
-                threads=cfg.engine.threads,
-            )
-        except KeyboardInterrupt:
-            reporter.close()
-            click.echo("error: interrupted; running runs were stopped; re-run the same command to resume", err=True)
-            sys.exit(130)
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-            reporter.close()
+        # Planned again under the lock: the folder's state is now ours alone.
+        for current in plan.rounds(cfg, folder, build, retry_failed):
+            if current.added_seeds:
+                click.echo(
+                    f"sweep.target_ci {target:g}: {current.added_seeds} more seeds for points above it", err=True
+                )
+            for run_id, reason in current.refused.items():
+                click.echo(f"refused {run_id}: {reason}", err=True)
+            if backend == "slurm":
+                _submit_slurm(cfg, folder, [r.run_id for r in current.to_start])
+                return
+            _run_locally(cfg, folder, current.to_start, len(current.runs), jobs, refused=len(current.refused))
+        by_id = current.by_id
         table = summary.build(folder)
         path = summary.write(folder, table)
         points.write(folder, points.build(folder))
@@ -196,6 +160,58 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
             err=True,
         )
         sys.exit(1)
+
+
+def _print_dry_run(cfg: config.Config, folder: Path, current: plan.Plan, backend: str) -> None:
+    """The plan as a table, the refusals, the scenes and (Slurm) the job script; nothing written."""
+    rows = [
+        {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
+        for r in current.runs
+    ]
+    click.echo(f"{len(current.runs)} runs in {folder}, {len(current.todo)} to run (dry run: nothing written)")
+    if cfg.sweep.target_ci is not None:
+        click.echo(
+            f"sweep.target_ci {cfg.sweep.target_ci:g}: points above it after these runs get more seeds "
+            f"(up to sweep.max_replicates = {cfg.sweep.max_replicates} each)"
+        )
+    _emit(pd.DataFrame(rows), "table")
+    for run_id, reason in current.refused.items():
+        click.echo(f"refused {run_id}: {reason}")
+    click.echo("\n" + "\n".join(_scene_lines(current.runs)))
+    if backend == "slurm" and current.todo:
+        tasks = folder / slurm.SLURM_DIR / "tasks-<stamp>.txt"
+        click.echo("\n# job script\n" + slurm.script(folder, tasks, len(current.todo), _resources(cfg)))
+        command = slurm.submit_command(
+            folder / slurm.SLURM_DIR / "array-<stamp>.sh",
+            cfg.slurm.job_name or cfg.campaign.name,
+            folder / slurm.SLURM_DIR / "logs",
+        )
+        click.echo("# submit command\n" + " ".join(command))
+
+
+def _run_locally(cfg: config.Config, folder: Path, specs: list, total: int, jobs: int | None, refused: int) -> None:
+    """Run ``specs`` on this machine with a progress display; exit 130 on an interrupt (the sweep resumes)."""
+    from . import launcher, progress
+
+    reporter = progress.make_reporter()
+    reporter.started(len(specs), total - len(specs) - refused)
+    previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    try:
+        launcher.run_local(
+            specs,
+            folder,
+            jobs or cfg.execution.jobs,
+            reporter,
+            timeout_s=cfg.execution.timeout_s,
+            threads=cfg.engine.threads,
+        )
+    except KeyboardInterrupt:
+        reporter.close()
+        click.echo("error: interrupted; running runs were stopped; re-run the same command to resume", err=True)
+        sys.exit(130)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        reporter.close()
 
 
 def _resources(cfg: config.Config) -> dict:
@@ -224,10 +240,11 @@ def _submit_slurm(cfg: config.Config, folder: Path, todo_ids: list[str]) -> None
     )
 
 
-def _flags(run_dir: Path) -> str:
-    """Warnings a completed run's numbers carry: 'drifting' when q/p still trends over the steady window."""
+def _completed_facts(run_dir: Path) -> tuple[float, str]:
+    """A completed run's final axial strain, and its flags ('drifting' when q/p still trends over the window)."""
     summary_ = store.read_attrs(run_dir / state.RESULT_FILE).get("summary", {})
-    return "drifting" if summary_.get("qp_drifting") else ""
+    strain = summary_.get("strain_reached")
+    return (np.nan if strain is None else float(strain)), ("drifting" if summary_.get("qp_drifting") else "")
 
 
 def _status_rows(folder: Path) -> tuple[list[dict], dict]:
@@ -242,17 +259,18 @@ def _status_rows(folder: Path) -> tuple[list[dict], dict]:
         st = state.read_status(run_dir)
         current = "stale" if run_id in stale else state.effective_state(run_dir)
         prog = engine.read_progress(run_dir) if current == "running" else {}
+        strain, flags = _completed_facts(run_dir) if current == "completed" else (prog.get("axial_strain", np.nan), "")
         task = tasks.get(run_id, {})
         row = {
             "run_id": run_id,
             "status": current,
             "stage": prog.get("stage", ""),
-            "axial_strain": prog.get("axial_strain", np.nan),
+            "axial_strain": strain,
             "attempts": st.get("attempts", 0),
             "exit_code": st.get("exit_code"),
             "reason": st.get("reason", ""),
             "wall_time_s": st.get("wall_time_s", np.nan),
-            "flags": _flags(run_dir) if current == "completed" else "",
+            "flags": flags,
         }
         if tasks:
             row["slurm_task"] = task.get("task", "")
@@ -288,7 +306,7 @@ def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
     return lines
 
 
-@main.command("scene")
+@main.command("scene", short_help="Show each run's effects and YADE engines.")
 @click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
 @handle_errors
@@ -298,7 +316,7 @@ def scene_cmd(config_path: str, overrides: tuple[str, ...]) -> None:
     click.echo("\n".join(_scene_lines(sweep.expand(cfg))))
 
 
-@main.command("status")
+@main.command("status", short_help="Show the state of every run.")
 @click.argument("folder", type=click.Path(exists=True, file_okay=False))
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
@@ -318,7 +336,7 @@ def status_cmd(folder: str, fmt: str) -> None:
                 click.echo(f"  | {line}")
 
 
-@main.command("summary")
+@main.command("summary", short_help="Tabulate steady-state results by run or point.")
 @click.argument("folder", type=click.Path(exists=True, file_okay=False))
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @click.option(
@@ -342,7 +360,7 @@ def _write_summary(folder: Path, fmt: str, by: str = "run") -> tuple[pd.DataFram
     return table, path
 
 
-@main.command("collect")
+@main.command("collect", short_help="Build summary.csv after a Slurm submission.")
 @click.argument("folder", type=click.Path(exists=True, file_okay=False))
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
@@ -375,7 +393,7 @@ def run_one_cmd(folder: str, run_id: str) -> None:
         sys.exit(1)
 
 
-@main.command("contacts")
+@main.command("contacts", short_help="Print a snapshot's contact list.")
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
 @click.option("--strain", type=float, default=None, help="Axial strain of the snapshot (nearest); default last.")
 @click.option("--format", "fmt", type=FORMATS, default="table")
@@ -391,7 +409,7 @@ def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
     _emit(store.read_snapshot_h5(path, key)["contacts"], fmt)
 
 
-@main.command("psd")
+@main.command("psd", short_help="Sample a size distribution (eqs. 1-3).")
 @click.option("--s", "size_span", type=float, required=True, help="Size span s in [0, 1).")
 @click.option("--a", "shape_a", type=float, default=1.0, show_default=True)
 @click.option("--b", "shape_b", type=float, default=1.0, show_default=True)
@@ -432,7 +450,53 @@ def psd_cmd(size_span, shape_a, shape_b, n_particles, n_classes, d_max, seed, cu
     _emit(frame, fmt)
 
 
-@main.command("plot")
+@main.command("accuracy", short_help="Run an accuracy-cost study and price its tolerances.")
+@click.argument("config_path", metavar="CONFIG", type=click.Path(dir_okay=False))
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
+@click.option("--out", type=click.Path(file_okay=False), help="Output folder (default: campaign.out).")
+@click.option("--jobs", type=click.IntRange(min=1), help="Runs at a time (default: execution.jobs).")
+@click.option("--reduce-only", is_flag=True, help="Reduce the runs already in the folder; start none.")
+@click.pass_context
+@handle_errors
+def accuracy_cmd(ctx, config_path, overrides, out, jobs, reduce_only) -> None:
+    """Run (or resume) CONFIG's accuracy study, then write its table, cost model, prices and Pareto figure."""
+    from . import accuracy
+
+    cfg = config.load(config_path, overrides)
+    if cfg.accuracy.knobs is None:
+        raise ConfigError(f"accuracy.knobs: expected a mapping of parameter -> values in {config_path}, got none")
+    folder = campaign.out_dir(cfg, out)
+    code = 0
+    if not reduce_only:
+        try:
+            ctx.invoke(
+                sweep_cmd,
+                config_path=config_path,
+                overrides=overrides,
+                out=str(folder),
+                jobs=jobs,
+                backend="local",
+                retry_failed=False,
+                yes=True,
+                dry_run=False,
+            )
+        except SystemExit as exc:
+            if exc.code != 1:
+                raise
+            code = 1  # some runs did not complete: reduce the others, say so, exit 1
+    paths = accuracy.write(folder, cfg)
+    table = pd.read_csv(paths["accuracy"])
+    click.echo("\n# accuracy (per setting)")
+    _emit(table[accuracy.grid_columns(cfg)[:1] + list(accuracy.SHOWN)], "table")
+    click.echo("\n# cost model: CPU s of the shear stage per run")
+    _emit(pd.read_csv(paths["cost_model"]), "table")
+    click.echo("\n# price of a tolerance")
+    _emit(pd.read_csv(paths["price"]), "table")
+    click.echo("\n" + "\n".join(f"{name}: {path}" for name, path in paths.items()))
+    sys.exit(code)
+
+
+@main.command("plot", short_help="Write the campaign's figures.")
 @click.argument("folder", type=click.Path(exists=True, file_okay=False))
 @handle_errors
 def plot_cmd(folder: str) -> None:

@@ -227,6 +227,9 @@ class Loading:
 
     confining_pressure: float = _f(1.0e4, POSITIVE, "p on the walls (Pa)")
     inertial_number: float = _f(1.0e-3, Number(lo=0.0, hi=1.0, lo_open=True), "I = strain_rate d sqrt(rho/p)")
+    inertial_diameter: str = _f(
+        "mean", Choice(("mean", "area_mean", "max")), "d of I: number-mean, area-weighted mean or largest diameter"
+    )
     axial_strain: float = _f(0.3, Number(lo=0.0, hi=0.9, lo_open=True), "final axial strain")
     export_interval: float = _f(0.01, POSITIVE, "axial strain between contact exports")
     steady_state_start: float = _f(0.15, Number(lo=0.0), "axial strain where the steady window starts")
@@ -291,6 +294,25 @@ class Sweep:
     grid: dict = _f(None, None, "key -> list of values (cartesian product)")
     zip: dict = _f(None, None, "key -> list of values, varied together (equal lengths), times the grid")
     replicates: int = _f(1, POSITIVE_INT, "seeds per grid point: seed, seed+1, ...")
+    target_ci: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "add seeds to a point until the 95 % half-width of its mean (q/p)* reaches this (absolute); null: none",
+    )
+    max_replicates: int = _f(8, Number(lo=2, integer=True), "most seeds per point that target_ci may reach")
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """The accuracy-cost study (``granscalp accuracy``): numerical knobs varied one at a time around the base.
+
+    Each knob's list runs from the cheapest to the most accurate value and holds the base config's value
+    (the reference setting).  The study's runs are the reference plus every other value of every knob, each
+    with the others at the base: they become the rows of ``sweep.zip``, times ``sweep.grid``, times the seeds.
+    """
+
+    knobs: dict | None = _f(None, None, "run parameter -> values, cheapest first, most accurate last")
+    tolerances: list = _f((0.02, 0.01), None, "95 % errors on (q/p)* the study prices (absolute)")
 
 
 @dataclass(frozen=True)
@@ -355,6 +377,7 @@ class Config:
     guards: Guards
     slurm: Slurm
     sweep: Sweep
+    accuracy: Accuracy = Accuracy()
     source: str = ""
 
     def base_run(self) -> dict[str, dict[str, Any]]:
@@ -370,6 +393,7 @@ SECTIONS = {
     "guards": Guards,
     "slurm": Slurm,
     "sweep": Sweep,
+    "accuracy": Accuracy,
 }
 
 
@@ -511,6 +535,12 @@ def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Co
             "sweep.grid: expected a mapping of parameter -> list of values, got nothing (the key is "
             "required, or sweep.zip)"
         )
+    if sections["accuracy"].knobs is not None:
+        if sweep.zip is not None:
+            raise ConfigError("sweep.zip: expected nothing with accuracy.knobs (the knobs make the zip), got a zip")
+        knobs = _knob_rows(sections["accuracy"], sections)
+        sections["accuracy"] = dataclasses.replace(sections["accuracy"], knobs=knobs)
+        sweep = dataclasses.replace(sweep, zip=_zip_of(knobs, sections))
     zipped = _check_sweep(sweep.zip, "zip") if sweep.zip is not None else {}
     grid = _check_sweep(sweep.grid, "grid") if sweep.grid or not zipped else {}
     lengths = {len(v) for v in zipped.values()}
@@ -522,6 +552,41 @@ def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Co
     cfg = Config(**sections, source=source)
     _check_consistency(cfg)
     return cfg
+
+
+def _knob_rows(accuracy: Accuracy, sections: dict) -> dict[str, list]:
+    """``accuracy.knobs`` checked: dotted key -> values, each holding the base value (the reference)."""
+    knobs = accuracy.knobs
+    if not isinstance(knobs, dict) or not knobs:
+        raise ConfigError(f"accuracy.knobs: expected a mapping of parameter -> list of values, got {knobs!r}")
+    tolerances = accuracy.tolerances
+    if not isinstance(tolerances, (list, tuple)) or not tolerances:
+        raise ConfigError(f"accuracy.tolerances: expected a non-empty list of numbers > 0, got {tolerances!r}")
+    for i, tol in enumerate(tolerances):
+        POSITIVE(tol, f"accuracy.tolerances[{i}]")
+    for key, values in knobs.items():
+        if not isinstance(values, list) or len(values) < 2:
+            raise ConfigError(f"accuracy.knobs.{key}: expected a list of at least 2 values, got {values!r}")
+    try:
+        checked = _check_sweep(knobs, "knobs")
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("sweep.knobs", "accuracy.knobs")) from None
+    for (key, values), dotted in zip(knobs.items(), checked):
+        section, name = dotted.split(".")
+        base = getattr(sections[section], name)
+        if base not in checked[dotted]:
+            raise ConfigError(
+                f"accuracy.knobs.{key}: expected the base value {base!r} ({dotted}) among the values "
+                f"(the reference setting), got {values!r}"
+            )
+    return checked
+
+
+def _zip_of(knobs: dict[str, list], sections: dict) -> dict[str, list]:
+    """``sweep.zip`` of the accuracy study: the reference row, then one row per other value of each knob."""
+    base = {dotted: getattr(sections[dotted.split(".")[0]], dotted.split(".")[1]) for dotted in knobs}
+    rows = [dict(base)] + [{**base, key: v} for key, values in knobs.items() for v in values if v != base[key]]
+    return {key: [row[key] for row in rows] for key in knobs}
 
 
 def resolve_key(key: str, where: str = "grid") -> str:
@@ -553,7 +618,7 @@ def _check_sweep(grid: Any, where: str) -> dict[str, list]:
         section, name = dotted.split(".")
         f = next(f for f in dataclasses.fields(RUN_SECTIONS[section]) if f.name == name)
         checked = [f.metadata["check"](value, f"sweep.{where}.{key}[{i}]") for i, value in enumerate(values)]
-        if where == "grid" and len(set(map(repr, checked))) != len(checked):
+        if where != "zip" and len(set(map(repr, checked))) != len(checked):
             raise ConfigError(f"sweep.{where}.{key}: expected distinct values, got {values!r}")
         normalized[dotted] = checked
     return normalized
@@ -612,6 +677,16 @@ def _check_consistency(cfg: Config) -> None:
                 "effects.global_damping: expected a damping > 0 when effects.contact_damping is null or 0 "
                 f"(else nothing dissipates and no packing comes to rest), got {run['global_damping']!r}"
             )
+    if cfg.sweep.target_ci is not None and cfg.sweep.replicates < 2:
+        raise ConfigError(
+            "sweep.replicates: expected at least 2 with sweep.target_ci (a point's interval needs the "
+            f"seed-to-seed scatter), got {cfg.sweep.replicates}"
+        )
+    if cfg.sweep.target_ci is not None and cfg.sweep.max_replicates < cfg.sweep.replicates:
+        raise ConfigError(
+            f"sweep.max_replicates: expected at least sweep.replicates ({cfg.sweep.replicates}), "
+            f"got {cfg.sweep.max_replicates}"
+        )
     periods = grid.get("engine.history_period", [cfg.engine.history_period])
     controls = grid.get("engine.control_period", [cfg.engine.control_period])
     if min(periods) < max(controls):

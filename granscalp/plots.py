@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -201,6 +202,39 @@ def packing(out: Path, path: Path, key: str, name: str, title: str, forces: bool
     ax.set_ylabel("y (m)")
     ax.set_title(title + (f", {floating.mean():.0%} floating (white)" if not forces else ""))
     return _save(fig, out / "figures", name)
+
+
+def pareto(folder: Path, table: pd.DataFrame, tolerances, grid: list[str]) -> list[Path]:
+    """Accuracy study: error95 of (q/p)* against CPU seconds per point, log-log, one marker per knob."""
+    groups = list(table.groupby(grid, sort=False))
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.4), squeeze=False, sharey=True)
+    markers = dict(zip(sorted(set(table["knob"])), "o^sDvP*Xh<>"))
+    for ax, (keys, group) in zip(axes[0], groups):
+        keys = keys if isinstance(keys, tuple) else (keys,)
+        for knob, rows in group.groupby("knob"):
+            ax.loglog(rows["cpu_point_s"], rows["error95"], markers[knob] + "-", label=knob.split(".")[-1], alpha=0.8)
+            for _, row in rows[~rows["reference"]].iterrows():
+                text = (
+                    "null"
+                    if pd.isna(row["value"])
+                    else f"{row['value']:g}"
+                    if isinstance(row["value"], float)
+                    else str(row["value"])
+                )
+                ax.annotate(
+                    text, (row["cpu_point_s"], row["error95"]), fontsize=6, xytext=(3, 2), textcoords="offset points"
+                )
+        ref = group[group["reference"]].iloc[:1]
+        ax.loglog(ref["cpu_point_s"], ref["error95"], "k*", ms=12, label="reference", zorder=5)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        for tol in tolerances:
+            ax.axhline(tol, color="0.6", lw=0.8, ls="--")
+        ax.set_title(", ".join(f"{g.split('.')[-1]} = {k:g}" for g, k in zip(grid, keys)))
+        ax.set_xlabel("CPU time of the point, all seeds (s)")
+    axes[0][0].set_ylabel("error95 of (q/p)*: |deviation| + 95 % half-width")
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, folder, "pareto")
 
 
 def plot_campaign(out: Path) -> list[Path]:

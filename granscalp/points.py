@@ -12,7 +12,6 @@ interval of the mean that includes that scatter:
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import numpy as np
@@ -21,18 +20,11 @@ from scipy import stats
 
 from . import campaign, summary
 from .state import write_atomic
-from .sweep import params_hash
+from .sweep import point_key
 from .yade_scripts import steady
 
 #: Steady-state quantities pooled per point (each with its ``_sem`` in the run summary).
 QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
-
-
-def point_key(params: dict) -> str:
-    """The id of a run's point: the hash of its parameters with the seed left out."""
-    unseeded = copy.deepcopy(params)
-    unseeded["sample"]["seed"] = None
-    return params_hash(unseeded)[:10]
 
 
 def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> pd.DataFrame:
@@ -84,7 +76,12 @@ def build(out: Path) -> pd.DataFrame:
         swept = {k: v for k, v in run["swept"].items() if k not in named}
         labels[key] = {"s": sample["size_span"], "a": sample["shape_a"], "b": sample["shape_b"], **swept}
     done = runs[(runs["status"] == "completed") & runs["run_id"].isin(keys)]
-    return aggregate(done, done["run_id"].map(keys), labels)
+    table = aggregate(done, done["run_id"].map(keys), labels)
+    target = (doc.get("sweep") or {}).get("target_ci")
+    if target is not None and len(table):
+        table["target_ci"] = target
+        table["target_met"] = table["seed_scatter"] & (table["qp_star_ci95"] <= target)
+    return table
 
 
 def write(out: Path, table: pd.DataFrame) -> Path:

@@ -38,6 +38,7 @@ SHEAR_ONLY = {
     "material": {"friction"},
     "loading": {
         "inertial_number",
+        "inertial_diameter",
         "axial_strain",
         "export_interval",
         "steady_state_start",

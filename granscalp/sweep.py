@@ -12,7 +12,7 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +68,13 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
     return "_".join(parts) + "-" + digest
 
 
+def point_key(params: dict) -> str:
+    """The id of a run's point (one setting of every non-seed parameter): its parameters' hash, seed left out."""
+    unseeded = copy.deepcopy(params)
+    unseeded["sample"]["seed"] = None
+    return params_hash(unseeded)[:10]
+
+
 def count(cfg: Config) -> int:
     """Number of runs of the sweep, from the lengths of its lists (nothing expanded)."""
     n = math.prod(len(v) for v in cfg.sweep.grid.values())
@@ -76,40 +83,45 @@ def count(cfg: Config) -> int:
     return n * cfg.sweep.replicates
 
 
-def iter_runs(cfg: Config) -> Iterator[RunSpec]:
+def iter_runs(cfg: Config, replicates: Mapping[str, int] | None = None) -> Iterator[RunSpec]:
     """The runs one at a time, in the order of :func:`expand` (for a look at the first rows of a huge sweep)."""
     base = cfg.base_run()
     keys = list(cfg.sweep.grid) + list(cfg.sweep.zip)
     zipped = list(zip(*cfg.sweep.zip.values())) or [()]
     for grid_combo, zip_combo in itertools.product(itertools.product(*cfg.sweep.grid.values()), zipped):
         combo = grid_combo + zip_combo
-        for replicate in range(cfg.sweep.replicates):
-            params = copy.deepcopy(base)
-            swept = {}
-            for dotted, value in zip(keys, combo):
-                section, name = dotted.split(".")
-                params[section][name] = value
-                swept[dotted] = value
-            params["sample"]["seed"] = int(params["sample"]["seed"]) + replicate
-            # Types as the config check made them (ints stay ints, floats floats).
-            params = json.loads(canonical_json(params))
+        point = copy.deepcopy(base)
+        swept = {}
+        for dotted, value in zip(keys, combo):
+            section, name = dotted.split(".")
+            point[section][name] = value
+            swept[dotted] = value
+        # Types as the config check made them (ints stay ints, floats floats).
+        point = json.loads(canonical_json(point))
+        n = max(cfg.sweep.replicates, (replicates or {}).get(point_key(point), 0))
+        for replicate in range(n):
+            params = copy.deepcopy(point)
+            params["sample"]["seed"] = int(point["sample"]["seed"]) + replicate
             yield RunSpec(run_id(params, swept), params, swept, replicate)
 
 
-def expand(cfg: Config) -> list[RunSpec]:
+def expand(cfg: Config, replicates: Mapping[str, int] | None = None) -> list[RunSpec]:
     """The cartesian product of ``sweep.grid``, times the rows of ``sweep.zip``, times the replicates' seeds.
 
     Parameters
     ----------
     cfg
         A validated campaign config.
+    replicates
+        Point id (:func:`point_key`) -> replicates of that point, where more than ``sweep.replicates``
+        were planned (``sweep.target_ci`` adds them); other points get ``sweep.replicates``.
 
     Returns
     -------
     list of RunSpec
-        In grid order (first key slowest), replicates innermost.
+        In grid order (first key slowest), replicates innermost: replicate r has seed ``sample.seed + r``.
     """
-    runs = list(iter_runs(cfg))
+    runs = list(iter_runs(cfg, replicates))
     ids = [r.run_id for r in runs]
     assert len(set(ids)) == len(ids), "duplicate run ids"
     return runs

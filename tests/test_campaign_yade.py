@@ -104,6 +104,8 @@ def test_status_summary_and_contacts_commands(tiny_campaign):
     status = invoke("status", str(tiny_campaign), "--format", "json")
     assert status.exit_code == 0
     assert {r["status"] for r in json.loads(status.output)} == {"completed"}
+    # A completed run shows the strain it reached (tiny.yaml shears to 4 %), not NaN.
+    assert [r["axial_strain"] for r in json.loads(status.output)] == pytest.approx([0.04, 0.04], abs=1e-4)
     table = invoke("summary", str(tiny_campaign), "--format", "csv")
     assert table.exit_code == 0
     assert len(pd.read_csv(io.StringIO(table.output))) == 2
@@ -186,3 +188,16 @@ def test_every_figure_is_written_and_not_blank(tiny_campaign):
         assert (figures / f"{stem}.pdf").stat().st_size > 1000
         pixels = matplotlib.image.imread(png)
         assert pixels[..., :3].std() > 0.05, f"{stem} looks blank"
+
+
+def test_every_command_has_a_complete_one_line_help():
+    """`granscalp --help` lists each command with a whole sentence, never one cut at an abbreviation."""
+    from granscalp.cli import main
+
+    for name, command in main.commands.items():
+        if command.hidden:
+            continue
+        line = command.get_short_help_str(limit=60)
+        assert line == command.short_help, name
+        assert line.endswith("."), (name, line)
+        assert not line.endswith("..."), (name, line)

@@ -33,9 +33,18 @@ def granscalp(*args: str, **kwargs) -> subprocess.CompletedProcess:
     )
 
 
+def _default_sigint() -> None:
+    # As at a terminal: a shell's background job (nohup ... &) inherits SIGINT ignored, and Python keeps it so.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(*args: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "granscalp", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-m", "granscalp", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
     )
 
 

@@ -79,5 +79,6 @@ def test_granscalp_status_flags_a_drifting_run(tmp_path):
     for name, drifting in (("steady", False), ("drifting", True)):
         run_dir = tmp_path / name
         run_dir.mkdir()
-        store.write_run(run_dir / state.RESULT_FILE, {"summary": {"qp_drifting": drifting}}, [], {})
-        assert cli._flags(run_dir) == ("drifting" if drifting else "")
+        summary = {"qp_drifting": drifting, "strain_reached": 0.25}
+        store.write_run(run_dir / state.RESULT_FILE, {"summary": summary}, [], {})
+        assert cli._completed_facts(run_dir) == (0.25, "drifting" if drifting else "")

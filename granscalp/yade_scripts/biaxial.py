@@ -822,7 +822,12 @@ class Biaxial:
         self.finished = False
         loading = self.p["loading"]
         rho = float(self.p["sample"]["density"])
-        strain_rate = float(loading["inertial_number"]) / (self.d_mean * math.sqrt(rho / self.pressure))
+        d = 2.0 * self.radii
+        # The diameter I is defined on: number mean (the default), area-weighted mean sum d^3 / sum d^2, or d_max.
+        d_inertial = {"mean": self.d_mean, "area_mean": float((d**3).sum() / (d**2).sum()), "max": float(d.max())}[
+            loading["inertial_diameter"]
+        ]
+        strain_rate = float(loading["inertial_number"]) / (d_inertial * math.sqrt(rho / self.pressure))
         velocity = strain_rate * self.height0
         self.strain_rate = strain_rate
         self.free_walls()

@@ -1,0 +1,90 @@
+"""What a sweep does in a campaign folder: one :class:`Plan` per round, executed by every backend.
+
+A plan says, for each run of the sweep, whether it starts now (``todo``), is refused before it starts
+(``refused``, with the reason a user can act on) or is left alone (``skipped``: completed, running,
+failed, unstable, exhausted).  The dry run prints a plan; the local backend runs its ``todo``; the Slurm
+backend submits it.  With ``sweep.target_ci`` a sweep has rounds: :func:`rounds` yields a plan, waits for
+its caller to execute it, and re-plans with the seeds the finished points still need (``replicates``).
+Planning reads the folder only; :func:`rounds` writes ``campaign.yaml`` and the refusals, and must run
+under the campaign lock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import campaign, guards, replicates, state, sweep
+from .config import Config
+from .engine import Build
+from .sweep import RunSpec
+
+
+@dataclass
+class Plan:
+    """One round of a sweep in one folder."""
+
+    runs: list[RunSpec]
+    todo: list[str]
+    skipped: dict[str, str]
+    refused: dict[str, str]
+    #: Seeds this round adds to points above ``sweep.target_ci`` (0 in the first round).
+    added_seeds: int = 0
+    by_id: dict[str, RunSpec] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.by_id = {r.run_id: r for r in self.runs}
+
+    @property
+    def to_start(self) -> list[RunSpec]:
+        """The runs to start, refusals left out."""
+        return [self.by_id[i] for i in self.todo if i not in self.refused]
+
+    def action(self, run_id: str) -> str:
+        """What the plan does with a run: run, refuse or skip (why)."""
+        if run_id in self.refused:
+            return "refuse"
+        return "run" if run_id in self.todo else f"skip ({self.skipped[run_id]})"
+
+
+def seed_counts(cfg: Config, folder: Path) -> dict[str, int]:
+    """Seeds per point that ``sweep.target_ci`` has planned from the finished runs in ``folder`` ({} without it)."""
+    if cfg.sweep.target_ci is None:
+        return {}
+    return replicates.grow(folder, cfg.sweep.target_ci, cfg.sweep.max_replicates)
+
+
+def make(cfg: Config, folder: Path, retry_failed: bool, counts: dict[str, int] | None = None) -> Plan:
+    """The plan of the sweep in ``folder`` now (reads the run states; writes nothing)."""
+    runs = sweep.expand(cfg, counts)
+    todo, skipped = state.plan([r.run_id for r in runs], folder, retry_failed, cfg.execution.max_attempts)
+    limits = dataclasses.asdict(cfg.guards)
+    by_id = {r.run_id: r for r in runs}
+    refused = {i: reason for i in todo if (reason := guards.refusal(by_id[i].params, limits))}
+    return Plan(runs, todo, skipped, refused)
+
+
+def rounds(cfg: Config, folder: Path, build: Build, retry_failed: bool) -> Iterator[Plan]:
+    """Plans of successive rounds (under the campaign lock): each written, its refusals recorded, then yielded.
+
+    The caller executes a plan before asking for the next.  Without ``sweep.target_ci`` there is one round;
+    with it, rounds go on while finished points above the target get more seeds.
+    """
+    counts = seed_counts(cfg, folder)
+    added = 0
+    while True:
+        plan = make(cfg, folder, retry_failed, counts)
+        plan.added_seeds = added
+        campaign.write_resolved(folder, cfg, plan.runs, build)
+        for run_id, reason in plan.refused.items():
+            state.write_status(folder / run_id, status="refused", reason=reason)
+        yield plan
+        if cfg.sweep.target_ci is None:
+            return
+        grown = seed_counts(cfg, folder)
+        added = sum(grown.values()) - len(plan.runs)
+        if added <= 0:
+            return
+        counts = grown
