@@ -356,7 +356,31 @@ def precision() -> dict[str, pd.DataFrame]:
     return {"precision_cost": table}
 
 
+def reload(sizes=(4000, 10000)) -> dict[str, pd.DataFrame]:
+    """Shear steps/s on a packing read back by O.load, with its contacts as loaded or detected afresh by the
+    collider (``engine.redetect_contacts``), alternated twice; all runs share one compacted packing."""
+    rows = []
+    for n in sizes:
+        raw = {
+            **BASE,
+            "sample": {**BASE["sample"], "n_particles": n, "seed": 1},
+            "loading": {"axial_strain": 0.006, "export_interval": 0.003, "steady_state_start": 0.003},
+            "compaction": {"max_steps": 5_000_000},
+            "sweep": {"grid": {"s": [0.5]}},
+        }
+        for repeat in range(2):
+            for redetect in (False, True):
+                variant = {**raw, "engine": {"redetect_contacts": redetect}}
+                (row,) = run_sequentially(variant, OUT / "reload" / f"n{n}")
+                rows.append({"n_particles": n, "redetect_contacts": redetect, "repeat": repeat, **row})
+    table = pd.DataFrame(rows)
+    base = table[~table["redetect_contacts"]].groupby("n_particles")["shear_steps_per_s"].mean()
+    table["speedup"] = table["shear_steps_per_s"] / table["n_particles"].map(base)
+    return {"reload_contacts": table}
+
+
 BENCHMARKS = {
+    "reload": reload,
     "precision": precision,
     "timestep": timestep,
     "accuracy": accuracy,
@@ -381,6 +405,7 @@ def main(argv: list[str]) -> int:
                 "series": "1000 disks, s = 0.5, to 5 % axial strain",
                 "timestep": "300 disks, fixed dt, compaction to rest then 2 % shear",
                 "precision": "100 disks, s = 0.5, to 4 % axial strain (mpfr150: 0.4 %)",
+                "reload": "4000 and 10,000 disks, s = 0.5, 0.6 % axial strain on one shared packing",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
             with pd.option_context("display.width", 220, "display.max_columns", None):

@@ -32,16 +32,19 @@ loading:
   axial_strain: 0.3
   export_interval: 0.01
   steady_state_start: 0.15
-execution:
-  jobs: 2
 sweep:
   grid:
     s: [0.2, 0.4, 0.6, 0.8, 0.9]
   zip:
     b: [1, 2, 3, 4, 5]
     sample.n_particles: [10000, 25000, 40000, 55000, 70000]
+execution:
+  jobs: 2
+  checkpoint_minutes: 30     # a run longer than its job resumes from its checkpoint in the next one
 slurm:                       # granscalp sweep configs/paper.yaml --backend slurm
-  time: "7-00:00:00"
+  time: "24:00:00"           # what clusters grant; longer runs go on across requeued jobs
+  signal_seconds: 300        # warning before the limit: checkpoint, requeue
+  max_requeues: 20
   mem: 8G
   cpus_per_task: 1
   max_concurrent: 25

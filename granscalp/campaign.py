@@ -17,17 +17,18 @@ from __future__ import annotations
 import dataclasses
 import json
 import platform
+import shutil
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from . import __version__, engine, psd, reduce, scene, store
-from .config import Analysis, Config, Guards, normal_stiffness
+from . import __version__, engine, psd, reduce, scene, state, store
+from .config import Analysis, Config, Execution, Guards, normal_stiffness
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, params_hash
-from .yade_scripts import steady
+from .yade_scripts import checkpoint, steady
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
@@ -43,7 +44,11 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
         "yade": {"build": build.name, "version": build.version} if build else None,
         "source": cfg.source,
         "campaign": {"name": cfg.campaign.name, "out": str(out)},
-        "execution": {"jobs": cfg.execution.jobs, "timeout_s": cfg.execution.timeout_s},
+        "execution": {
+            "jobs": cfg.execution.jobs,
+            "timeout_s": cfg.execution.timeout_s,
+            "checkpoint_minutes": cfg.execution.checkpoint_minutes,
+        },
         "analysis": dataclasses.asdict(cfg.analysis),
         "guards": dataclasses.asdict(cfg.guards),
         "sweep": {
@@ -101,6 +106,7 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
         "kn": normal_stiffness(spec.params),
         "scene": scene.assemble(spec.params, float(diameters.mean()) / 2.0),
         "guards": campaign_section(out, "guards", Guards),
+        "checkpoint": {"minutes": campaign_section(out, "execution", Execution).get("checkpoint_minutes")},
         "packing": {
             "key": key,
             "reuse": spec.params["compaction"]["reuse"],
@@ -112,10 +118,18 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
 
 
 def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
-    """Sample the PSD and write the engine's inputs; return the engine command."""
+    """Sample the PSD and write the engine's inputs; return the engine command.
+
+    A run that stopped with a checkpoint keeps it and its snapshots: the engine resumes from the newest
+    usable one (and cleans up when none is).  An unstable run starts again from nothing.
+    """
+    resumable = run_dir.is_dir() and bool(checkpoint.sequence(str(run_dir)))
+    if resumable and state.read_status(run_dir).get("status") == "unstable":
+        shutil.rmtree(run_dir / checkpoint.FOLDER, ignore_errors=True)
+        resumable = False
     if run_dir.exists():
         for stale in (
-            "snapshots",
+            *(() if resumable else ("snapshots",)),
             "history.npz",
             "engine.json",
             "progress.json",
@@ -170,6 +184,8 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     summary["target_ci"] = target.get("target_ci")
     summary["target_met"] = bool(target.get("met")) if target.get("target_ci") is not None else None
     summary["strain_reached"] = target.get("stop_strain")
+    summary["restarts"] = len(engine_info.get("restarts", []))
+    summary["engine_time_s"] = engine_info["timings"]["total_s"]  # over every attempt, up to its checkpoint
     attrs = {
         "run_id": spec.run_id,
         "params": spec.params,
@@ -188,4 +204,5 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
         "analysis": analysis,
     }
     store.write_run(run_dir / RESULT_FILE, attrs, snapshots, {**tables, "reduced": reduced, "series": dense})
+    shutil.rmtree(run_dir / checkpoint.FOLDER, ignore_errors=True)  # the result holds everything now
     return summary

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import os
 import signal
 import sys
 from pathlib import Path
@@ -32,6 +33,7 @@ from . import (
     sweep,
 )
 from .errors import ConfigError, GranscalpError
+from .yade_scripts.checkpoint import RESUMABLE
 
 FORMATS = click.Choice(["table", "csv", "json"])
 #: Rows a dry run lists of a sweep larger than execution.confirm_above.
@@ -222,6 +224,8 @@ def _resources(cfg: config.Config) -> dict:
         "mem": s.mem,
         "cpus_per_task": s.cpus_per_task,
         "max_concurrent": s.max_concurrent,
+        "signal_seconds": s.signal_seconds,
+        "max_requeues": s.max_requeues,
     }
 
 
@@ -245,6 +249,19 @@ def _completed_facts(run_dir: Path) -> tuple[float, str]:
     summary_ = store.read_attrs(run_dir / state.RESULT_FILE).get("summary", {})
     strain = summary_.get("strain_reached")
     return (np.nan if strain is None else float(strain)), ("drifting" if summary_.get("qp_drifting") else "")
+
+
+def _checkpoint_facts(run_dir: Path, current: str) -> dict:
+    """The strain and age (s) of an unfinished run's newest usable checkpoint (NaN without one)."""
+    import time
+
+    from .yade_scripts import checkpoint
+
+    found = checkpoint.latest(str(run_dir), verify=False)[1] if current != "completed" else None
+    return {
+        "checkpoint_strain": found["strain"] if found else np.nan,
+        "checkpoint_age_s": time.time() - found["written"] if found else np.nan,
+    }
 
 
 def _status_rows(folder: Path) -> tuple[list[dict], dict]:
@@ -271,13 +288,15 @@ def _status_rows(folder: Path) -> tuple[list[dict], dict]:
             "reason": st.get("reason", ""),
             "wall_time_s": st.get("wall_time_s", np.nan),
             "flags": flags,
+            **_checkpoint_facts(run_dir, current),
         }
         if tasks:
             row["slurm_task"] = task.get("task", "")
             row["slurm_state"] = queue.get(task.get("task", ""), "")
             row["slurm_log"] = task.get("log", "")
-            if current == "pending" and row["slurm_state"] in ("PENDING", "RUNNING", "CONFIGURING"):
-                row["status"] = "queued"
+            waiting = ("PENDING", "CONFIGURING") + (("RUNNING",) if current == "pending" else ())
+            if current in ("pending", "interrupted") and row["slurm_state"] in waiting:
+                row["status"] = "queued"  # submitted, or requeued after a checkpoint
         rows.append(row)
         if current in ("failed", "unstable", "interrupted", "refused"):
             details[run_id] = {**st, "slurm_log": task.get("log")}
@@ -385,10 +404,17 @@ def run_one_cmd(folder: str, run_id: str) -> None:
     doc = campaign.read_resolved(Path(folder))
     spec = campaign.spec_of(doc, run_id)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    stop_at = os.environ.get("GRANSCALP_STOP_AT")  # written by the job script: its own deadline
     final = launcher.run_one(
-        spec, Path(folder), doc["execution"]["timeout_s"], threads=spec.params["engine"]["threads"]
+        spec,
+        Path(folder),
+        doc["execution"]["timeout_s"],
+        threads=spec.params["engine"]["threads"],
+        stop_at=float(stop_at) if stop_at and stop_at.isdigit() else None,
     )
     click.echo(f"{run_id}: {final['status']} {final.get('reason', '')}")
+    if final.get("exit_code") == RESUMABLE:
+        sys.exit(RESUMABLE)  # unfinished, checkpointed: the job script requeues the task
     if final["status"] != "completed":
         sys.exit(1)
 

@@ -257,6 +257,11 @@ class Engine:
         50, POSITIVE_INT, "steps between rows of the dense series (contact and wall stresses), every stage"
     )
     threads: int = _f(1, POSITIVE_INT, "OpenMP threads per run")
+    redetect_contacts: bool = _f(
+        True,
+        Flag(),
+        "let the collider find a reloaded packing's contacts afresh (faster steps; history-free contacts only)",
+    )
     fixed_timestep: float | None = _f(
         None,
         Number(lo=0.0, lo_open=True, optional=True),
@@ -273,6 +278,9 @@ class Execution:
     timeout_s: float | None = _f(None, Number(lo=0.0, lo_open=True, optional=True), "per-run wall-time limit (s)")
     max_attempts: int = _f(3, POSITIVE_INT, "starts of a run at most, counting --retry-failed retries")
     confirm_above: int = _f(200, POSITIVE_INT, "a sweep of more runs needs --yes")
+    checkpoint_minutes: float | None = _f(
+        30.0, Number(lo=0.0, lo_open=True, optional=True), "minutes between checkpoints of a shear (null: none)"
+    )
 
 
 @dataclass(frozen=True)
@@ -285,6 +293,10 @@ class Slurm:
     cpus_per_task: int = _f(1, POSITIVE_INT, "CPUs per task")
     max_concurrent: int = _f(50, POSITIVE_INT, "array throttle: tasks running at once")
     job_name: str | None = _f(None, Text(optional=True), "job name (default: the campaign name)")
+    signal_seconds: int = _f(
+        120, POSITIVE_INT, "seconds before its time limit a task stops its run (it checkpoints and is requeued)"
+    )
+    max_requeues: int = _f(10, Number(lo=0, integer=True), "times a task that reached its time limit is requeued")
 
 
 @dataclass(frozen=True)

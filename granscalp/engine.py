@@ -31,7 +31,7 @@ SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().p
 SCRIPT_NAME = "biaxial.py"
 #: Every file the engine runs (copied into each run folder): the script, the statistics and the export
 #: column names it imports.
-SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py")
+SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py", "checkpoint.py")
 
 
 def script_path() -> Path:
@@ -133,8 +133,8 @@ def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Pop
         log.close()
 
 
-def stop(process: subprocess.Popen, grace_s: float = 5.0) -> None:
-    """Terminate an engine process group, then kill it if it lingers."""
+def stop(process: subprocess.Popen, grace_s: float = 30.0) -> None:
+    """Terminate an engine process group (the engine checkpoints a shear on SIGTERM), then kill it if it lingers."""
     if process.poll() is not None:
         return
     try:
@@ -145,6 +145,14 @@ def stop(process: subprocess.Popen, grace_s: float = 5.0) -> None:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
+    except ProcessLookupError:
+        pass
+
+
+def signal_group(process: subprocess.Popen, signum: int) -> None:
+    """Send ``signum`` to an engine's process group (it runs in a session of its own), if it still runs."""
+    try:
+        os.killpg(process.pid, signum)
     except ProcessLookupError:
         pass
 

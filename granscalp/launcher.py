@@ -8,6 +8,7 @@ the CLI).  While an engine runs, its run lock is held, so no other process
 
 from __future__ import annotations
 
+import signal
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -17,6 +18,7 @@ from typing import Protocol
 from . import campaign, engine, state
 from .errors import GranscalpError
 from .sweep import RunSpec
+from .yade_scripts import checkpoint
 
 
 class Reporter(Protocol):
@@ -89,6 +91,10 @@ def conclude(job: Job, code: int) -> dict:
     try:
         if code < 0:
             return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
+        if code == checkpoint.RESUMABLE:
+            at = engine.read_progress(job.run_dir).get("axial_strain", float("nan"))
+            reason = f"stopped by a signal at axial strain {at:.4f}, checkpointed; resumes from there"
+            return _failed(job, "interrupted", reason, code, elapsed)
         if code == 3 and (job.run_dir / "guard.json").is_file():
             diagnostic = campaign.finalize_unstable(job.run_dir, job.spec, elapsed)
             reason = (
@@ -160,15 +166,24 @@ def run_local(
     return final
 
 
-def run_one(spec: RunSpec, out: Path, timeout_s: float | None, threads: int = 1) -> dict:
-    """Run a single run to its end in this process (a Slurm task); return its final state."""
+def run_one(spec: RunSpec, out: Path, timeout_s: float | None, threads: int = 1, stop_at: float | None = None) -> dict:
+    """Run a single run to its end in this process (a Slurm task); return its final state.
+
+    SIGUSR1, or the clock reaching ``stop_at`` (s since the epoch: the task's own deadline), makes the
+    engine checkpoint and stop, resumable (exit code ``checkpoint.RESUMABLE``).
+    """
     if state.effective_state(Path(out) / spec.run_id) == "completed":
         return state.read_status(Path(out) / spec.run_id)
     job = start_run(spec, out, threads)
     if job is None:
         return {"status": "running", "reason": "another process holds this run"}
+    # A scheduler's warning before the time limit: the engine checkpoints and stops (resumable).
+    signal.signal(signal.SIGUSR1, lambda signum, frame: engine.signal_group(job.process, signal.SIGUSR1))
     try:
         while job.process.poll() is None:
+            if stop_at is not None and time.time() >= stop_at:
+                engine.signal_group(job.process, signal.SIGUSR1)
+                stop_at = None
             stopped = timed_out(job, timeout_s)
             if stopped is not None:
                 return stopped

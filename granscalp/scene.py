@@ -46,7 +46,7 @@ SHEAR_ONLY = {
         "min_independent_samples",
     },
     "effects": {"energy_tracking", "exports"},
-    "engine": {"history_period"},
+    "engine": {"history_period", "redetect_contacts"},
 }
 
 

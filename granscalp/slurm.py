@@ -19,9 +19,27 @@ from pathlib import Path
 
 from .errors import CampaignError
 from .state import write_atomic
+from .yade_scripts.checkpoint import RESUMABLE
 
 SLURM_DIR = "slurm"
 JOBS_FILE = "jobs.json"
+
+
+def time_limit_s(text: str) -> int:
+    """Seconds in a Slurm time limit: minutes, minutes:seconds, hours:minutes:seconds, days-hours,
+    days-hours:minutes or days-hours:minutes:seconds (sbatch --time)."""
+    days, _, rest = text.rpartition("-") if "-" in text else ("0", "", text)
+    parts = [int(p) for p in rest.split(":")]
+    if days != "0" or "-" in text:
+        parts += [0] * (3 - len(parts))  # days-hours[:minutes[:seconds]]
+        hours, minutes, seconds = parts
+    elif len(parts) == 1:
+        hours, minutes, seconds = 0, parts[0], 0
+    elif len(parts) == 2:
+        hours, (minutes, seconds) = 0, parts
+    else:
+        hours, minutes, seconds = parts
+    return ((int(days) * 24 + hours) * 60 + minutes) * 60 + seconds
 
 
 def script(out: Path, tasks_file: Path, n_tasks: int, resources: dict, python: str | None = None) -> str:
@@ -32,11 +50,32 @@ def script(out: Path, tasks_file: Path, n_tasks: int, resources: dict, python: s
         value = resources.get(key)
         if value is not None:
             lines.append(f"#SBATCH --{key.replace('_', '-')}={value}")
+    stop = time_limit_s(resources["time"]) - int(resources.get("signal_seconds", 120))
     lines += [
-        "set -euo pipefail",
+        "#SBATCH --requeue",
+        "#SBATCH --open-mode=append",
+        "set -uo pipefail",
+        # Stop (checkpoint) signal_seconds before the limit, counted from now: a timer of our own, since
+        # Slurm's --signal warning comes at once to a requeued job (22.05 counts from the old end time).
+        f"export GRANSCALP_STOP_AT=$(( $(date +%s) + {max(stop, 1)} ))",
+        "CHILD=; STOPPED_BY=",
+        # TERM: a cancel or preemption. The run checkpoints and stays resumable; it is not requeued here.
+        "trap 'STOPPED_BY=term; [ -n \"$CHILD\" ] && kill -USR1 $CHILD 2>/dev/null' TERM",
         f"TASKS={shlex.quote(str(Path(tasks_file).resolve()))}",
         'RUN_ID=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$TASKS")',
-        f'exec {shlex.quote(python)} -m granscalp run-one {shlex.quote(str(Path(out).resolve()))} "$RUN_ID"',
+        f'{shlex.quote(python)} -m granscalp run-one {shlex.quote(str(Path(out).resolve()))} "$RUN_ID" &',
+        "CHILD=$!",
+        # wait returns early when a trapped signal arrives: wait again until the run itself has ended.
+        "while true; do wait $CHILD; CODE=$?; kill -0 $CHILD 2>/dev/null || break; done",
+        f'if [ $CODE -eq {RESUMABLE} ] && [ -z "$STOPPED_BY" ]; then',
+        f'  if [ "${{SLURM_RESTART_COUNT:-0}}" -lt {int(resources.get("max_requeues", 10))} ]; then',
+        '    echo "granscalp: $RUN_ID checkpointed near its time limit; requeued (${SLURM_RESTART_COUNT:-0})"',
+        '    scontrol requeue "$SLURM_JOB_ID"',
+        "  else",
+        '    echo "granscalp: $RUN_ID checkpointed, but slurm.max_requeues is reached; not requeued"',
+        "  fi",
+        "fi",
+        "exit $CODE",
         "",
     ]
     return "\n".join(lines)

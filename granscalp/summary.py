@@ -52,6 +52,8 @@ COLUMNS = [
     "solid_fraction_compacted",
     "psd_fit_error",
     "wall_time_s",
+    "engine_time_s",
+    "restarts",
     # Microstructure (issue 5): steady-state means and standard errors.
     "z",
     "z_sem",

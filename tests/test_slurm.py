@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -117,3 +118,60 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
     # Resubmitting submits only what is not complete: the failed run, with --retry-failed.
     again = granscalp(cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", *ZIP)
     assert "nothing to submit" in again.stdout
+
+
+def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path):
+    """Each 1-minute job stops its run 30 s before its limit (the job script's own deadline); the run
+    checkpoints, the script requeues the task, and the next job resumes: one result, every snapshot once.
+    (The test cluster sets cred_expire=10: Slurm holds a requeued job that long, 120 s by default.)"""
+    out = tmp_path / "long"
+    result = granscalp(
+        cluster,
+        "sweep",
+        str(ROOT / "configs" / "tiny.yaml"),
+        "--out",
+        str(out),
+        "--backend",
+        "slurm",
+        "--set",
+        "sweep.grid.s=[0.5]",
+        "--set",
+        "sample.n_particles=1000",
+        "--set",
+        "loading.axial_strain=0.3",
+        "--set",
+        "loading.steady_state_start=0.1",
+        "--set",
+        "loading.export_interval=0.03",
+        "--set",
+        "slurm.time=1",
+        "--set",
+        "slurm.signal_seconds=30",
+        "--set",
+        "slurm.max_requeues=20",
+        "--set",
+        "execution.checkpoint_minutes=0.25",
+    )
+    assert result.returncode == 0, result.stderr
+    # The node is idle while a requeued job waits, so wait on the run, not on the queue.
+    deadline = time.time() + 900
+    while time.time() < deadline:
+        (row,) = json.loads(granscalp(cluster, "status", str(out), "--format", "json").stdout)
+        if row["status"] in ("completed", "failed", "unstable"):
+            break
+        time.sleep(3)
+    assert row["status"] == "completed", row
+    run_dir = out / row["run_id"]
+    info = json.loads((run_dir / "engine.json").read_text())
+    assert len(info["restarts"]) >= 2, info["restarts"]  # at least three jobs
+    assert all(r["strain"] > 0 for r in info["restarts"])
+    log = Path(row["slurm_log"]).read_text()
+    assert log.count("checkpointed near its time limit; requeued") == len(info["restarts"]), log
+    from granscalp import store
+
+    strains = [s for _, s, stage in store.snapshot_strains(run_dir / "result.h5") if stage == "shear"]
+    assert len(strains) == 10, strains  # 0.03 ... 0.3, each once
+    assert all(b > a for a, b in zip(strains, strains[1:]))
+    collect = granscalp(cluster, "collect", str(out))
+    assert collect.returncode == 0, collect.stderr
+    assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == len(info["restarts"])

@@ -57,6 +57,7 @@ sys.path.insert(1, PARAMS["engine"]["module_path"])
 
 import fcntl  # noqa: E402
 
+import checkpoint  # noqa: E402  (copied beside this script; standard library only)
 import steady  # noqa: E402  (copied beside this script; numpy only)
 import yade  # noqa: E402
 import yade.config  # noqa: E402
@@ -233,12 +234,32 @@ class Biaxial:
         self.fixed_dt = float(fixed) * math.sqrt(float(masses.min()) / self.kn) if fixed else None
         self.snapshot_index = 0
         self.applied = [(0.0, 0.0)] * 4
+        fx = params["effects"]
+        self.redetect = bool(params["engine"]["redetect_contacts"]) and (
+            float(params["compaction"]["friction"]) == 0.0
+            and fx["rolling_resistance"] is None
+            and fx["cohesion"] is None
+        )
         self.task_runs = {}
         self.stage_start = 0
         self.history = []
         self.timings = {}
         self.t_start = time.time()
+        self.elapsed_before = 0.0  # engine seconds spent before the checkpoint this process resumed from
         os.makedirs("snapshots", exist_ok=True)
+        minutes = (params.get("checkpoint") or {}).get("minutes")
+        self.checkpoint_s = 60.0 * float(minutes) if minutes else None
+        self.last_checkpoint = time.time()
+        self.checkpoint_seq = 0
+        self.checkpoint_due = None
+        self.restarts = []
+        self.signalled = None
+        for signum in (signal.SIGTERM, signal.SIGUSR1):
+            signal.signal(signum, self.on_signal)
+
+    def on_signal(self, signum, frame):
+        """SIGTERM or SIGUSR1 (a scheduler's warning): checkpoint at the controller's next call, then stop."""
+        self.signalled = signum
 
     # ----------------------------------------------------------------- scene
     def build(self):
@@ -450,6 +471,14 @@ class Biaxial:
                 O.pause()
         self.set_lateral_forces(vertical_too=self.stage == "compaction")
         self.maybe_progress()
+        if self.stage == "shear" and self.finished:
+            return
+        if self.signalled is not None:
+            self.checkpoint_due = "signal"
+            O.pause()
+        elif self.stage == "shear" and self.checkpoint_s and time.time() - self.last_checkpoint >= self.checkpoint_s:
+            self.checkpoint_due = "periodic"
+            O.pause()
 
     #: Each stopping check waits until the window is this many times longer than at the previous one.
     TARGET_GROWTH = 1.5
@@ -733,6 +762,119 @@ class Biaxial:
         if self.failure:
             raise RuntimeError("%s stage, step %d: %s" % (self.stage, O.iter, self.failure))
 
+    # ------------------------------------------------------- checkpoints
+    def run_engine(self, steps=None):
+        """Run ``steps`` steps (None: until the controller pauses); checkpoint when the controller asks.
+
+        The main thread waits here in Python, so a signal reaches its handler while the engine runs.
+        A periodic checkpoint (shear only) continues the run; one asked for by a signal stops the process
+        with exit code RESUMABLE (outside the shear stage it stops without one: the run starts again).
+        """
+        while True:
+            if steps is None:
+                O.run()
+            else:
+                O.run(steps)
+            while O.running:
+                time.sleep(0.02)
+            due, self.checkpoint_due = self.checkpoint_due, None
+            if due is None:
+                return
+            if self.stage == "shear":
+                self.write_checkpoint(due)
+            if due == "signal":
+                self.maybe_progress(force=True)
+                sys.stderr.write(
+                    "engine: signal %d in %s at axial strain %.5f: %s; stopping (resumable)\n"
+                    % (
+                        self.signalled,
+                        self.stage,
+                        self.axial_strain(),
+                        "checkpoint %04d written" % self.checkpoint_seq if self.stage == "shear" else "no checkpoint",
+                    )
+                )
+                sys.stderr.flush()
+                sys.exit(checkpoint.RESUMABLE)
+
+    #: Controller attributes a checkpoint holds (beside the scene and the series).
+    STATE = (
+        "stage",
+        "stage_start",
+        "periods",
+        "due",
+        "task_runs",
+        "next_export",
+        "snapshot_index",
+        "lateral_off",
+        "applied",
+        "height0",
+        "strain_rate",
+        "finished",
+        "target_ci",
+        "min_n_eff",
+        "window_start",
+        "window_step0",
+        "target_due",
+        "target_checks",
+        "target_met",
+        "timings",
+        "prep_info",
+        "packing_source",
+        "last_wall_forces",
+        "shear_t0_elapsed",
+        "restarts",
+    )
+
+    def elapsed(self):
+        return self.elapsed_before + time.time() - self.t_start
+
+    def write_checkpoint(self, reason):
+        """Save the scene and the controller's state as the next checkpoint (atomic; the newest two kept)."""
+        t0 = time.time()
+        seq = self.checkpoint_seq + 1
+        tmp = checkpoint.begin(".", seq)
+        O.save(os.path.join(tmp, "scene.yade.gz"))
+        self.write_history(os.path.join(tmp, "history.npz"))
+        state = dict((name, getattr(self, name)) for name in self.STATE)
+        state.update(reason=reason, step=O.iter, strain=self.axial_strain(), elapsed_s=self.elapsed())
+        checkpoint.commit(".", tmp, seq, state)
+        self.checkpoint_seq = seq
+        self.last_checkpoint = time.time()
+        self.timings["checkpoint_s"] = self.timings.get("checkpoint_s", 0.0) + time.time() - t0
+
+    def resume(self):
+        """Continue from the newest usable checkpoint; False (and a clean start) if there is none."""
+        path, state, problems = checkpoint.latest(".")
+        for text in problems:
+            sys.stderr.write("engine: %s; passed over\n" % text)
+        if path is None:
+            if problems:
+                sys.stderr.write("engine: no usable checkpoint; starting the run again\n")
+            shutil.rmtree(checkpoint.FOLDER, ignore_errors=True)
+            return False
+        O.load(os.path.join(path, "scene.yade.gz"))
+        self.read_history(os.path.join(path, "history.npz"))
+        for name in self.STATE:
+            setattr(self, name, state[name])
+        self.applied = [tuple(f) for f in self.applied]
+        self.grain_mat = 0
+        self.wall_force = dict((e.ids[0], e) for e in O.engines if type(e).__name__ == "ForceEngine")
+        O.timingEnabled = False
+        O.trackEnergy = bool(self.p["scene"]["track_energy"])
+        self.checkpoint_seq = int(state["seq"])
+        self.elapsed_before = float(state["elapsed_s"])
+        # Snapshots exported after the checkpoint are exported again by the resumed run.
+        for name in os.listdir("snapshots"):
+            if name.startswith("snap_") and int(name[5:9]) >= self.snapshot_index:
+                os.remove(os.path.join("snapshots", name))
+        self.restarts.append({"checkpoint": self.checkpoint_seq, "step": O.iter, "strain": self.axial_strain()})
+        sys.stderr.write(
+            "engine: resuming from checkpoint %04d at step %d, axial strain %.5f\n"
+            % (self.checkpoint_seq, O.iter, self.axial_strain())
+        )
+        sys.stderr.flush()
+        return True
+
     # ------------------------------------------------------------ stages
     def deposit(self):
         """Optional deposition: walls fixed, grains free (under gravity when the scene has it)."""
@@ -741,7 +883,7 @@ class Biaxial:
             return
         self.begin_stage("deposition")
         before = self.mean_grain_height()
-        O.run(steps, True)
+        self.run_engine(steps)
         self.raise_failure()
         after = self.mean_grain_height()
         self.prep_info["deposition"] = {"steps": steps, "mean_y_before": before, "mean_y_after": after}
@@ -755,7 +897,7 @@ class Biaxial:
         t0 = time.time()
         self.free_walls()
         self.set_lateral_forces(vertical_too=True)
-        O.run(int(self.p["compaction"]["max_steps"]) + 1, True)
+        self.run_engine(int(self.p["compaction"]["max_steps"]) + 1)
         self.raise_failure()
         if not self.compacted:
             # Raises with the wall stresses once max_steps is reached: the forces of the controller's last call
@@ -806,6 +948,12 @@ class Biaxial:
         self.prep_info = json.load(open(stem + ".json"))
         self.grain_mat = 0
         self.install_engines()
+        if self.redetect:
+            # Contacts read back by O.load make every later step slower (1.3-1.8x at 10,000 disks); detected
+            # afresh by the collider in the first step they are as fast as in the run that made them.  Only
+            # where a contact holds no history: frictionless compaction, no 6D law (no tangential force,
+            # no bond; the normal force follows from the overlap each step).
+            O.interactions.clear()
         # Switch to the shearing friction for every contact, old and new.
         mu = float(self.p["material"]["friction"])
         mu_wall = float(self.p["effects"]["wall_friction"])
@@ -814,8 +962,9 @@ class Biaxial:
             if i.isReal:
                 i.phys.tangensOfFrictionAngle = mu if (i.id1 >= 4 and i.id2 >= 4) else min(mu, mu_wall)
 
-    def shear(self):
-        t0 = time.time()
+    def start_shear(self):
+        """Set the shear stage up: walls driven at the strain rate of I, the lateral stress held."""
+        self.shear_t0_elapsed = self.elapsed()
         x0, x1, y0, y1 = self.box()
         self.height0 = y1 - y0
         self.begin_stage("shear")
@@ -842,16 +991,19 @@ class Biaxial:
         self.min_n_eff = int(loading.get("min_independent_samples", 30))
         self.window_start = float(loading["steady_state_start"])
         self.window_step0, self.target_due, self.target_checks, self.target_met = None, 0, [], False
-        O.run(10**12, True)
+
+    def run_shear(self):
+        """Shear to the target strain (or the target interval), checkpointing on the way."""
+        self.run_engine()
         self.raise_failure()
         if not self.finished:
             raise RuntimeError("shear stopped before reaching the target strain")
-        self.timings["shear_s"] = time.time() - t0
+        self.timings["shear_s"] = self.elapsed() - self.shear_t0_elapsed
         self.shear_steps = O.iter - self.stage_start
 
     def finish(self):
         self.write_history()
-        self.timings["total_s"] = time.time() - self.t_start
+        self.timings["total_s"] = self.elapsed()
         write_json_atomic(
             "engine.json",
             {
@@ -878,12 +1030,17 @@ class Biaxial:
                     "stop_strain": self.axial_strain(),
                 },
                 "engines": [type(e).__name__ for e in O.engines],
+                "checkpoints": self.checkpoint_seq,
+                "contacts_redetected": self.redetect,
+                "restarts": self.restarts,
             },
         )
         self.maybe_progress(force=True)
 
 
 SCENE = Biaxial(PARAMS)
-SCENE.prepare()
-SCENE.shear()
+if not SCENE.resume():
+    SCENE.prepare()
+    SCENE.start_shear()
+SCENE.run_shear()
 SCENE.finish()

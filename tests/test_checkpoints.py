@@ -1,0 +1,149 @@
+"""Checkpoints inside a run: a killed or signalled shear resumes where it stopped (real engine)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from granscalp import state
+from granscalp.yade_scripts import checkpoint
+
+from .conftest import TINY
+from .test_faults import alive, wait_for
+
+pytestmark = pytest.mark.slow
+# One run of 300 disks sheared to 12 % (about 8 s of shear), a checkpoint every 1.8 s.
+SCENE = [
+    "--set",
+    "sweep.grid.s=[0.5]",
+    "--set",
+    "loading.axial_strain=0.12",
+    "--set",
+    "loading.steady_state_start=0.05",
+    "--set",
+    "loading.export_interval=0.01",
+    "--set",
+    "execution.checkpoint_minutes=0.03",
+]
+
+
+def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "granscalp", "sweep", str(TINY), "--out", str(out), *SCENE, *extra],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def start(out: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "granscalp", "sweep", str(TINY), "--out", str(out), *SCENE],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def newest_checkpoint(out: Path, min_strain: float = 0.0):
+    """(run folder, engine pid, checkpoint state) once a sealed checkpoint at >= min_strain exists."""
+    for run_dir in out.glob("*/"):
+        path, found, _ = checkpoint.latest(str(run_dir))
+        st = state.read_status(run_dir)
+        if found and found["strain"] >= min_strain and st.get("status") == "running":
+            return run_dir, st["pid"], found
+    return None
+
+
+def snapshot_strains(run_dir: Path) -> list[float]:
+    strains = []
+    for path in sorted((run_dir / "snapshots").glob("snap_*.npz")):
+        with np.load(path) as z:
+            strains.append(json.loads(str(z["meta"]))["strain"])
+    return strains
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reference") / "c"
+    done = sweep(out, "--set", "execution.checkpoint_minutes=null")
+    assert done.returncode == 0, done.stderr
+    (run_dir,) = [p.parent for p in out.glob("*/result.h5")]
+    return pd.read_csv(out / "summary.csv").iloc[0], snapshot_strains(run_dir)
+
+
+def test_kill_9_mid_shear_resumes_from_the_checkpoint_and_agrees(tmp_path, uninterrupted):
+    reference, reference_strains = uninterrupted
+    out = tmp_path / "c"
+    proc = start(out)
+    run_dir, pid, found = wait_for(lambda: newest_checkpoint(out, min_strain=0.07), what="a checkpoint past 7 %")
+    os.kill(pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 1, "the sweep reports the run as not completed"
+    assert state.read_status(run_dir)["status"] == "interrupted"
+    resumed = sweep(out)
+    assert resumed.returncode == 0, resumed.stderr
+    log = (run_dir / "engine.log").read_text()
+    assert "resuming from checkpoint" in log
+    info = json.loads((run_dir / "engine.json").read_text())
+    (restart,) = info["restarts"]
+    assert restart["strain"] >= 0.07
+    assert restart["checkpoint"] >= found["seq"]
+    row = pd.read_csv(out / "summary.csv").iloc[0]
+    assert row["restarts"] == 1
+    # One result, every snapshot once: the same strains as the uninterrupted run, none twice.
+    strains = snapshot_strains(run_dir)
+    assert len(strains) == len(reference_strains)
+    assert np.all(np.diff(strains) > 0)
+    assert np.allclose(strains, reference_strains, atol=2e-4)
+    # The restarted run's (q/p)* lies within the uninterrupted run's 95 % interval.
+    assert abs(row["qp_star"] - reference["qp_star"]) <= reference["qp_star_ci95"], (row["qp_star"], reference)
+    assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
+
+
+def test_a_signal_checkpoints_and_a_corrupt_checkpoint_is_passed_over(tmp_path):
+    out = tmp_path / "c"
+    proc = start(out)
+    run_dir, pid, _ = wait_for(
+        lambda: (found := newest_checkpoint(out)) and len(checkpoint.sequence(str(found[0]))) >= 2 and found,
+        what="two checkpoints",
+    )
+    os.kill(pid, signal.SIGTERM)  # what a scheduler sends: checkpoint now, stop, resumable
+    proc.communicate(timeout=60)
+    wait_for(lambda: not alive(pid), timeout_s=30, what="the engine to stop")
+    st = state.read_status(run_dir)
+    assert st["status"] == "interrupted"
+    assert st["exit_code"] == checkpoint.RESUMABLE
+    assert "checkpointed" in st["reason"]
+    newest, previous = checkpoint.sequence(str(run_dir))[:2]
+    scene = run_dir / checkpoint.FOLDER / newest / "scene.yade.gz"
+    scene.write_bytes(scene.read_bytes()[:1000])  # a torn write
+    resumed = sweep(out)
+    assert resumed.returncode == 0, resumed.stderr
+    log = (run_dir / "engine.log").read_text()
+    assert f"checkpoint {newest}: scene.yade.gz has 1000 bytes" in log
+    assert f"resuming from checkpoint {previous}" in log
+
+
+def test_with_no_usable_checkpoint_the_run_starts_again_and_says_so(tmp_path):
+    out = tmp_path / "c"
+    proc = start(out)
+    run_dir, pid, _ = wait_for(lambda: newest_checkpoint(out), what="a checkpoint")
+    os.kill(pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    for name in checkpoint.sequence(str(run_dir)):
+        (run_dir / checkpoint.FOLDER / name / checkpoint.STATE).write_text("{")
+    resumed = sweep(out)
+    assert resumed.returncode == 0, resumed.stderr
+    log = (run_dir / "engine.log").read_text()
+    assert "no usable checkpoint; starting the run again" in log
+    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
+    assert np.all(np.diff(snapshot_strains(run_dir)) > 0)
