@@ -166,11 +166,30 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
 
 def _print_dry_run(cfg: config.Config, folder: Path, current: plan.Plan, backend: str) -> None:
     """The plan as a table, the refusals, the scenes and (Slurm) the job script; nothing written."""
-    rows = [
-        {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
-        for r in current.runs
-    ]
+    from . import estimate
+
+    calibration = estimate.load_calibration()
+    rows = []
+    for r in current.runs:
+        diameters = campaign.diameters_for(r.params)
+        rows.append(
+            {
+                "run_id": r.run_id,
+                **r.swept,
+                "seed": r.params["sample"]["seed"],
+                "action": current.action(r.run_id),
+                "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
+                "shear_steps": estimate.shear_steps(r.params, diameters),
+                "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration),
+            }
+        )
     click.echo(f"{len(current.runs)} runs in {folder}, {len(current.todo)} to run (dry run: nothing written)")
+    todo = [row["shear_core_h"] for row in rows if row["action"] == "run"]
+    click.echo(
+        f"estimate: {sum(todo):.3g} core-hours of shear for the runs to run (compaction not included), "
+        f"at the rates of {calibration['source']} "
+        f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"
+    )
     if cfg.sweep.target_ci is not None:
         click.echo(
             f"sweep.target_ci {cfg.sweep.target_ci:g}: points above it after these runs get more seeds "
@@ -520,6 +539,21 @@ def accuracy_cmd(ctx, config_path, overrides, out, jobs, reduce_only) -> None:
     _emit(pd.read_csv(paths["price"]), "table")
     click.echo("\n" + "\n".join(f"{name}: {path}" for name, path in paths.items()))
     sys.exit(code)
+
+
+@main.command("calibrate", short_help="Measure this machine's cost per particle-step.")
+@click.option("--n", "sizes", type=click.IntRange(min=50), multiple=True, help="Disks (repeat; default 1000, 4000).")
+@click.option("--s", "size_span", type=click.FloatRange(0.0, 1.0, max_open=True), default=0.5, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False), default="runs/calibration", show_default=True)
+@handle_errors
+def calibrate_cmd(sizes, size_span, out) -> None:
+    """Time short shears at a few sizes; the dry run's core-hour estimates then use this machine's rates."""
+    from . import estimate
+
+    points = estimate.calibrate(sorted(set(sizes or (1000, 4000))), size_span, Path(out))
+    path = estimate.write_calibration(points)
+    _emit(pd.DataFrame(points), "table")
+    click.echo(f"calibration: {path}")
 
 
 @main.command("plot", short_help="Write the campaign's figures.")
