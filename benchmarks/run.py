@@ -379,7 +379,63 @@ def reload(sizes=(4000, 10000)) -> dict[str, pd.DataFrame]:
     return {"reload_contacts": table}
 
 
+def _bare(run_dir: Path, steps: int) -> float:
+    """Steps/s of a bare YADE shear (benchmarks/bare_shear.py) on the packing of ``run_dir``."""
+    import json
+    import os
+    import subprocess
+
+    build = engine.find_build("double")
+    script = Path(__file__).with_name("bare_shear.py")
+    done = subprocess.run(
+        [build.interpreter, str(script), build.module_path, str(run_dir.resolve()), str(steps)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+        | {"OMP_NUM_THREADS": "1"},
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    return result["steps"] / result["seconds"]
+
+
+def overhead(sizes=(2000,)) -> dict[str, pd.DataFrame]:
+    """Steps/s of granscalp's shear against a bare YADE loop of the same engines on the same packing, and what
+    each of granscalp's periodic tasks costs (each variant leaves one out), one run at a time, bare first and
+    last."""
+    rows = []
+    for n in sizes:
+        raw = {
+            **BASE,
+            "sample": {**BASE["sample"], "n_particles": n, "seed": 1},
+            "loading": {"axial_strain": 0.01, "export_interval": 0.002, "steady_state_start": 0.005},
+            "compaction": {"max_steps": 5_000_000},
+            "sweep": {"grid": {"s": [0.5]}},
+        }
+        folder = OUT / "overhead" / f"n{n}"
+        (default,) = run_sequentially(raw, folder)
+        run_dir = next(p.parent for p in folder.glob("*/result.h5"))
+        steps = int(default["shear_steps"])
+        rows.append({"n_particles": n, "variant": "bare YADE", "shear_steps_per_s": _bare(run_dir, steps)})
+        variants = (
+            ("granscalp", {}),
+            ("no dense series", {"engine": {"history_period": 10**9}}),
+            ("no guards", {"guards": {"check_period": 10**9}}),
+            ("2 exports, not 5", {"loading": {**raw["loading"], "export_interval": 0.005}}),
+            ("granscalp (again)", {}),
+        )
+        for label, change in variants:
+            (row,) = run_sequentially({**raw, **change}, OUT / "overhead" / f"n{n}-{len(rows)}")
+            rows.append({"n_particles": n, "variant": label, "shear_steps_per_s": row["shear_steps_per_s"]})
+        rows.append({"n_particles": n, "variant": "bare YADE (again)", "shear_steps_per_s": _bare(run_dir, steps)})
+    table = pd.DataFrame(rows)
+    bare = table[table["variant"].str.startswith("bare")].groupby("n_particles")["shear_steps_per_s"].mean()
+    table["ratio_to_bare"] = table["shear_steps_per_s"] / table["n_particles"].map(bare)
+    return {"overhead": table}
+
+
 BENCHMARKS = {
+    "overhead": overhead,
     "reload": reload,
     "precision": precision,
     "timestep": timestep,
@@ -406,6 +462,7 @@ def main(argv: list[str]) -> int:
                 "timestep": "300 disks, fixed dt, compaction to rest then 2 % shear",
                 "precision": "100 disks, s = 0.5, to 4 % axial strain (mpfr150: 0.4 %)",
                 "reload": "4000 and 10,000 disks, s = 0.5, 0.6 % axial strain on one shared packing",
+                "overhead": "2000 disks, s = 0.5, 1 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
             with pd.option_context("display.width", 220, "display.max_columns", None):

@@ -845,12 +845,18 @@ class Biaxial:
     def resume(self):
         """Continue from the newest usable checkpoint; False (and a clean start) if there is none."""
         path, state, problems = checkpoint.latest(".")
+        if path is not None and any(name not in state for name in self.STATE):
+            # Written by another version of this script: its controller state is not this one's.
+            problems.append("checkpoint %04d: written by another engine version" % state["seq"])
+            path = None
         for text in problems:
             sys.stderr.write("engine: %s; passed over\n" % text)
         if path is None:
             if problems:
                 sys.stderr.write("engine: no usable checkpoint; starting the run again\n")
             shutil.rmtree(checkpoint.FOLDER, ignore_errors=True)
+            for name in os.listdir("snapshots"):  # a fresh start exports every snapshot anew
+                os.remove(os.path.join("snapshots", name))
             return False
         O.load(os.path.join(path, "scene.yade.gz"))
         self.read_history(os.path.join(path, "history.npz"))

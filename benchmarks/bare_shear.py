@@ -1,0 +1,51 @@
+"""A bare YADE shear on a run's saved packing: the same engines, walls driven as granscalp drives them, and a
+controller that only sets the lateral forces (no guards, no series, no exports, no progress).
+
+Run by YADE's interpreter:  python3 bare_shear.py MODULE_PATH RUN_DIR STEPS  -> prints JSON {steps, seconds}.
+The baseline of ``benchmarks.run overhead``.
+"""
+
+import json
+import math
+import sys
+import time
+
+sys.path.insert(1, sys.argv[1])
+import yade  # noqa: E402
+from yade.minieigenHP import Vector3  # noqa: E402
+
+O = yade.Omega()  # noqa: E741  (YADE's own name)
+run_dir, steps = sys.argv[2], int(sys.argv[3])
+params = json.load(open(run_dir + "/params.json"))
+info = json.load(open(run_dir + "/engine.json"))
+O.load(params["packing"]["path"])
+if info.get("contacts_redetected"):
+    O.interactions.clear()
+mu = float(params["material"]["friction"])
+O.materials[0].frictionAngle = math.atan(mu)
+p, t = float(params["loading"]["confining_pressure"]), float(params["sample"]["thickness"])
+walls = dict((e.ids[0], e) for e in O.engines if type(e).__name__ == "ForceEngine")
+LEFT, RIGHT, BOTTOM, TOP = 0, 1, 2, 3
+
+
+def control():
+    fx = p * t * (O.bodies[TOP].state.pos[1] - O.bodies[BOTTOM].state.pos[1])
+    walls[LEFT].force = Vector3(fx, 0, 0)
+    walls[RIGHT].force = Vector3(-fx, 0, 0)
+
+
+for e in O.engines:
+    if type(e).__name__ == "PyRunner":
+        e.command = "control()"
+height = O.bodies[TOP].state.pos[1] - O.bodies[BOTTOM].state.pos[1]
+for wid, dofs in ((LEFT, "yzXYZ"), (RIGHT, "yzXYZ")):
+    O.bodies[wid].state.blockedDOFs = dofs
+for wid, sign in ((BOTTOM, 1.0), (TOP, -1.0)):
+    walls[wid].force = Vector3(0, 0, 0)
+    O.bodies[wid].state.blockedDOFs = "xyzXYZ"
+    O.bodies[wid].state.vel = Vector3(0, sign * 0.5 * info["strain_rate"] * height, 0)
+control()
+O.timingEnabled = False
+t0 = time.time()
+O.run(steps, True)
+print(json.dumps({"steps": steps, "seconds": time.time() - t0}))
