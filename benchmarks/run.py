@@ -434,7 +434,41 @@ def overhead(sizes=(2000,)) -> dict[str, pd.DataFrame]:
     return {"overhead": table}
 
 
+def jobs() -> dict[str, pd.DataFrame]:
+    """Wall time of one 4-run campaign (600 disks, 4 % shear, four packings) with --jobs 1 and --jobs 2, twice."""
+    from click.testing import CliRunner
+
+    from granscalp.cli import main as cli
+
+    config_path = OUT / "jobs.yaml"
+    OUT.mkdir(parents=True, exist_ok=True)
+    config_path.write_text(
+        "sample: {n_particles: 600}\n"
+        "loading: {axial_strain: 0.04, export_interval: 0.01, steady_state_start: 0.02}\n"
+        "sweep: {grid: {s: [0.2, 0.4, 0.6, 0.8]}}\n"
+    )
+    rows = []
+    for repeat in range(2):
+        for n_jobs in (1, 2):
+            folder = OUT / "jobs" / f"j{n_jobs}-{repeat}"
+            t0 = time.perf_counter()
+            result = CliRunner().invoke(cli, ["sweep", str(config_path), "--out", str(folder), "--jobs", str(n_jobs)])
+            rows.append(
+                {
+                    "jobs": n_jobs,
+                    "repeat": repeat,
+                    "exit_code": result.exit_code,
+                    "wall_time_s": time.perf_counter() - t0,
+                }
+            )
+    table = pd.DataFrame(rows)
+    one = table.loc[table["jobs"] == 1, "wall_time_s"].mean()
+    table["speedup_over_jobs_1"] = one / table["wall_time_s"]
+    return {"jobs": table}
+
+
 BENCHMARKS = {
+    "jobs": jobs,
     "overhead": overhead,
     "reload": reload,
     "precision": precision,
@@ -463,6 +497,7 @@ def main(argv: list[str]) -> int:
                 "precision": "100 disks, s = 0.5, to 4 % axial strain (mpfr150: 0.4 %)",
                 "reload": "4000 and 10,000 disks, s = 0.5, 0.6 % axial strain on one shared packing",
                 "overhead": "2000 disks, s = 0.5, 1 % axial strain",
+                "jobs": "4 runs of 600 disks, 4 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
             with pd.option_context("display.width", 220, "display.max_columns", None):
