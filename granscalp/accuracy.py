@@ -34,6 +34,7 @@ import pandas as pd
 from . import campaign, points, replicates, state, store
 from .config import Config
 from .sweep import point_key
+from .yade_scripts import kinematics
 
 #: Columns pooled per setting from the point table (means over seeds; ``_ci95`` beside (q/p)*).
 POOLED = (
@@ -95,7 +96,7 @@ def run_costs(out: Path, doc: dict) -> pd.DataFrame:
                 "cpu_shear_s": info["timings"]["shear_s"],
                 "shear_steps": info["shear_steps"],
                 "n_particles": len(d),
-                "inertial_mean": info["strain_rate"] * d.mean() * math.sqrt(rho / p),
+                "inertial_mean": kinematics.inertial_number(info["strain_rate"], d.mean(), rho, p),
                 "stiffness_level": params["material"]["stiffness_level"],
                 "size_span": params["sample"]["size_span"],
                 "d_mean_over_d_min": d.mean() / d.min(),
@@ -112,13 +113,15 @@ def run_costs(out: Path, doc: dict) -> pd.DataFrame:
     return frame
 
 
-def study(out: Path, cfg: Config) -> pd.DataFrame:
-    """The accuracy table (one row per grid point x setting) of the finished study in ``out``."""
-    doc = campaign.read_resolved(out)
+def study(out: Path, cfg: Config, doc: dict, run_table: pd.DataFrame) -> pd.DataFrame:
+    """The accuracy table (one row per grid point x setting) of the finished study in ``out``.
+
+    ``doc`` is its resolved campaign, ``run_table`` its :func:`run_costs`.
+    """
     knobs = cfg.accuracy.knobs
     base = {k: getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in knobs}
     table = points.build(out)
-    costs = run_costs(out, doc).groupby("point")[["cpu_shear_s", "cpu_total_s"]].mean()
+    costs = run_table.groupby("point")[["cpu_shear_s", "cpu_total_s"]].mean()
     setting = {point_key(r["params"]): setting_of(r["params"], knobs, base) for r in doc["runs"]}
     table["knob"] = table["point"].map(lambda k: setting[k][0])
     table["value"] = table["point"].map(lambda k: setting[k][1])
@@ -286,7 +289,7 @@ def price(table: pd.DataFrame, tolerances, grid: list[str]) -> pd.DataFrame:
                 if not (bias < tol and np.isfinite(sd)):
                     continue
                 seeds = replicates.seeds_needed(sd, tol - bias, MAX_PRICED_SEEDS)
-                if _half_width(sd, seeds) > tol - bias:
+                if points.half_width(sd, seeds) > tol - bias:
                     continue
                 offer = {**row.to_dict(), "seeds": seeds, "cpu_s": seeds * row["cpu_total_s"]}
                 if row["reference"] and reference is None:
@@ -311,12 +314,6 @@ def price(table: pd.DataFrame, tolerances, grid: list[str]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _half_width(sd: float, n: int) -> float:
-    from scipy import stats
-
-    return float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n))
-
-
 def _name(row) -> str:
     return "reference" if row["reference"] else f"{row['knob']} = {row['value']}"
 
@@ -325,8 +322,9 @@ def write(out: Path, cfg: Config) -> dict[str, Path]:
     """Reduce the study in ``out``; write ``accuracy/{accuracy,costs,cost_model,price}.csv`` and the figure."""
     folder = Path(out) / "accuracy"
     folder.mkdir(parents=True, exist_ok=True)
-    table = study(out, cfg)
-    costs = run_costs(out, campaign.read_resolved(out))
+    doc = campaign.read_resolved(out)
+    costs = run_costs(out, doc)  # every run's result.h5 and diameters, read once
+    table = study(out, cfg, doc, costs)
     model = cost_model(costs)
     costs["cpu_shear_model_s"] = predicted_costs(costs, model)
     priced = price(table, cfg.accuracy.tolerances, grid_columns(cfg))

@@ -31,7 +31,7 @@ SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().p
 SCRIPT_NAME = "biaxial.py"
 #: Every file the engine runs (copied into each run folder): the script, the statistics and the export
 #: column names it imports.
-SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py", "checkpoint.py")
+SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py", "checkpoint.py", "kinematics.py")
 
 
 def script_path() -> Path:

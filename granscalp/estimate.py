@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import normal_stiffness
+from .yade_scripts import kinematics
 
 DEFAULT = Path(__file__).with_name("calibration.json")
 
@@ -44,16 +45,11 @@ def shear_steps(params: dict, diameters: np.ndarray) -> float:
     """Steps of the shear stage of a run (its parameters, its sampled diameters in m)."""
     sample, loading, engine = params["sample"], params["loading"], params["engine"]
     rho, p = float(sample["density"]), float(loading["confining_pressure"])
-    d_inertial = {
-        "mean": float(diameters.mean()),
-        "area_mean": float((diameters**3).sum() / (diameters**2).sum()),
-        "max": float(diameters.max()),
-    }[loading["inertial_diameter"]]
-    strain_rate = float(loading["inertial_number"]) / (d_inertial * math.sqrt(rho / p))
+    d_inertial = kinematics.inertial_diameter(diameters, loading["inertial_diameter"])
+    rate_ = kinematics.strain_rate(loading["inertial_number"], d_inertial, rho, p)
     m_min = rho * math.pi * (float(diameters.min()) / 2) ** 2 * float(sample["thickness"])
-    factor = engine["fixed_timestep"] or engine["timestep_cap"]
-    dt = float(factor) * math.sqrt(m_min / normal_stiffness(params))
-    return float(loading["axial_strain"]) / (strain_rate * dt)
+    dt = kinematics.timestep(engine["fixed_timestep"] or engine["timestep_cap"], m_min, normal_stiffness(params))
+    return float(loading["axial_strain"]) / (rate_ * dt)
 
 
 #: Solid fraction of a compacted packing, for the box-size estimate (0.83-0.86 measured in the demo).
@@ -89,12 +85,12 @@ def measured_point(engine_info: dict, n_particles: int) -> dict:
 
 def write_calibration(points: list[dict]) -> Path:
     """Write a calibration (the measured points, the machine, the date) atomically; return its path."""
+    from .state import write_atomic
+
     path = calibration_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"machine": platform.node(), "measured": time.strftime("%Y-%m-%d %H:%M"), "points": points}
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
+    write_atomic(path, json.dumps(data, indent=1))
     return path
 
 

@@ -27,6 +27,11 @@ from .yade_scripts import steady
 QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
 
 
+def half_width(sd: float, n: int) -> float:
+    """95 % half-width of the mean of ``n`` seeds with between-seed sd ``sd``: t_{0.975, n-1} sd / sqrt(n)."""
+    return float(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n))
+
+
 def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> pd.DataFrame:
     """Pool completed runs by point.
 
@@ -54,7 +59,7 @@ def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> p
             if values.size >= 2:
                 sd = float(values.std(ddof=1))
                 row[f"{q}_sd_seeds"] = sd
-                row[f"{q}_ci95"] = float(stats.t.ppf(0.975, values.size - 1) * sd / np.sqrt(values.size))
+                row[f"{q}_ci95"] = half_width(sd, values.size)
             else:
                 row[f"{q}_sd_seeds"] = np.nan
                 sem = group[f"{q}_sem"].iloc[0] if f"{q}_sem" in group else np.nan

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from scipy import stats
+from .points import half_width
 
 #: States after which a run adds nothing more to its point.
 FINISHED = ("completed", "failed", "unstable", "refused")
@@ -37,7 +37,7 @@ def seeds_needed(sd: float, target: float, cap: int) -> int:
         Most seeds allowed.
     """
     for n in range(2, cap + 1):
-        if stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n) <= target:
+        if half_width(sd, n) <= target:
             return n
     return cap
 
@@ -65,7 +65,7 @@ def next_count(planned: int, finished: int, values: list[float], target: float, 
         return min(cap, max(planned + 1, planned + 2 - n))
     mean = sum(values) / n
     sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    if stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n) <= target:
+    if half_width(sd, n) <= target:
         return planned
     return min(cap, 2 * planned, max(planned + 1, planned - n + seeds_needed(sd, target, cap)))
 

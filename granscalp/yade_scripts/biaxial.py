@@ -58,6 +58,7 @@ sys.path.insert(1, PARAMS["engine"]["module_path"])
 import fcntl  # noqa: E402
 
 import checkpoint  # noqa: E402  (copied beside this script; standard library only)
+import kinematics  # noqa: E402  (copied beside this script; numpy only: I, strain rate, time step)
 import steady  # noqa: E402  (copied beside this script; numpy only)
 import yade  # noqa: E402
 import yade.config  # noqa: E402
@@ -226,12 +227,12 @@ class Biaxial:
         )
         self.energy = []
         masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
-        self.dt_cap = float(params["engine"]["timestep_cap"]) * math.sqrt(float(masses.min()) / self.kn)
+        self.dt_cap = kinematics.timestep(params["engine"]["timestep_cap"], masses.min(), self.kn)
         self.guards = params["guards"]
         self.lateral_off = 0
         self.d_min = float(2.0 * self.radii.min())
         fixed = params["engine"].get("fixed_timestep")
-        self.fixed_dt = float(fixed) * math.sqrt(float(masses.min()) / self.kn) if fixed else None
+        self.fixed_dt = kinematics.timestep(fixed, masses.min(), self.kn) if fixed else None
         self.snapshot_index = 0
         self.applied = [(0.0, 0.0)] * 4
         fx = params["effects"]
@@ -955,8 +956,8 @@ class Biaxial:
         self.grain_mat = 0
         self.install_engines()
         if self.redetect:
-            # Contacts read back by O.load make every later step slower (1.3-1.8x at 10,000 disks); detected
-            # afresh by the collider in the first step they are as fast as in the run that made them.  Only
+            # Contacts read back by O.load make every later step slower; detected afresh by the collider in
+            # the first step, shear steps run 1.2x faster at 4,000 and 10,000 disks (benchmarks.run reload).  Only
             # where a contact holds no history: frictionless compaction, no 6D law (no tangential force,
             # no bond; the normal force follows from the overlap each step).
             O.interactions.clear()
@@ -977,12 +978,8 @@ class Biaxial:
         self.finished = False
         loading = self.p["loading"]
         rho = float(self.p["sample"]["density"])
-        d = 2.0 * self.radii
-        # The diameter I is defined on: number mean (the default), area-weighted mean sum d^3 / sum d^2, or d_max.
-        d_inertial = {"mean": self.d_mean, "area_mean": float((d**3).sum() / (d**2).sum()), "max": float(d.max())}[
-            loading["inertial_diameter"]
-        ]
-        strain_rate = float(loading["inertial_number"]) / (d_inertial * math.sqrt(rho / self.pressure))
+        d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])
+        strain_rate = kinematics.strain_rate(loading["inertial_number"], d_inertial, rho, self.pressure)
         velocity = strain_rate * self.height0
         self.strain_rate = strain_rate
         self.free_walls()
