@@ -17,7 +17,7 @@ from granscalp import state
 from granscalp.yade_scripts import checkpoint
 
 from .conftest import TINY
-from .test_faults import alive, wait_for
+from .test_faults import alive, running_engine, wait_for
 
 pytestmark = pytest.mark.slow
 # One run of 300 disks sheared to 12 % (about 8 s of shear), a checkpoint every 1.8 s.
@@ -147,3 +147,39 @@ def test_with_no_usable_checkpoint_the_run_starts_again_and_says_so(tmp_path):
     assert "no usable checkpoint; starting the run again" in log
     assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
     assert np.all(np.diff(snapshot_strains(run_dir)) > 0)
+
+
+def test_a_signal_in_compaction_stops_resumably_without_a_checkpoint(tmp_path):
+    """Checkpoints belong to the shear: a signal earlier stops the run (exit 4), which then starts again."""
+    out = tmp_path / "c"
+    proc = start(out)
+    run_dir, pid = wait_for(lambda: running_engine(out, stage="compaction"), what="an engine in compaction")
+    os.kill(pid, signal.SIGTERM)
+    proc.communicate(timeout=60)
+    st = state.read_status(run_dir)
+    assert st["exit_code"] == checkpoint.RESUMABLE
+    assert "in compaction" in (run_dir / "engine.log").read_text()
+    assert "no checkpoint" in (run_dir / "engine.log").read_text()
+    assert not checkpoint.sequence(str(run_dir))
+    resumed = sweep(out)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
+
+
+def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path):
+    out = tmp_path / "c"
+    proc = start(out)
+    run_dir, pid, _ = wait_for(lambda: newest_checkpoint(out), what="a checkpoint")
+    os.kill(pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    for name in checkpoint.sequence(str(run_dir)):
+        path = run_dir / checkpoint.FOLDER / name / checkpoint.STATE
+        found = json.loads(path.read_text())
+        del found["target_checks"]  # a controller attribute this engine version expects
+        path.write_text(json.dumps(found))
+    resumed = sweep(out)
+    assert resumed.returncode == 0, resumed.stderr
+    log = (run_dir / "engine.log").read_text()
+    assert "written by another engine version" in log
+    assert "no usable checkpoint; starting the run again" in log
+    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
