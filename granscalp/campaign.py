@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__, engine, psd, reduce, scene, state, store
+from . import __version__, engine, grading, psd, reduce, scene, state, store
 from .config import Analysis, Config, Execution, Guards, normal_stiffness
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
@@ -79,11 +79,10 @@ def spec_of(doc: dict, run_id: str) -> RunSpec:
 
 
 def diameters_for(params: dict) -> np.ndarray:
-    """Sample the run's disk diameters (m) from its PSD parameters."""
+    """Sample the run's disk diameters (m) from its grading (beta or measured, modified) and its box."""
     s = params["sample"]
-    curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
-    n = s["n_particles"] or curve.derived_count(s["n_classes"], s["min_class_count"])
-    return psd.sample_diameters(curve, n, s["n_classes"], s["seed"])
+    curve = grading.curve_for(s)
+    return psd.sample_diameters(curve, grading.disk_count(s, curve), s["n_classes"], s["seed"])
 
 
 PACKINGS = "packings"
@@ -174,8 +173,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     dense = reduce.series(tables["history"], thickness)
     summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"])
-    s = spec.params["sample"]
-    curve = psd.GradingCurve(s["size_span"], s["shape_a"], s["shape_b"], s["d_max"])
+    curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
     summary["n_particles"] = int(len(snapshots[0]["bodies"]))
     summary["wall_time_s"] = wall_time_s
@@ -190,7 +188,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
         "run_id": spec.run_id,
         "params": spec.params,
         "swept": spec.swept,
-        "seed": s["seed"],
+        "seed": spec.params["sample"]["seed"],
         "granscalp_version": __version__,
         "yade_version": engine_info["yade_version"],
         "yade_precision": engine_info["precision"],

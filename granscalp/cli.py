@@ -7,6 +7,7 @@ shows the traceback instead.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import os
@@ -21,8 +22,10 @@ import pandas as pd
 from . import (
     __version__,
     campaign,
+    compare,
     config,
     engine,
+    grading,
     plan,
     points,
     psd,
@@ -454,10 +457,11 @@ def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
     _emit(store.read_snapshot_h5(path, key)["contacts"], fmt)
 
 
-@main.command("psd", short_help="Sample a size distribution (eqs. 1-3).")
-@click.option("--s", "size_span", type=float, required=True, help="Size span s in [0, 1).")
+@main.command("psd", short_help="Sample a size distribution (beta curve or sieve CSV).")
+@click.option("--s", "size_span", type=float, default=None, help="Size span s in [0, 1) (the beta curve).")
 @click.option("--a", "shape_a", type=float, default=1.0, show_default=True)
 @click.option("--b", "shape_b", type=float, default=1.0, show_default=True)
+@click.option("--grading", "grading_csv", type=click.Path(dir_okay=False), help="A sieve CSV instead of s, a, b.")
 @click.option("--n", "n_particles", type=int, default=1000, show_default=True)
 @click.option("--classes", "n_classes", type=int, default=20, show_default=True)
 @click.option("--d-max", type=float, default=0.15, show_default=True, help="Largest diameter (m).")
@@ -465,34 +469,106 @@ def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
 @click.option("--curve", is_flag=True, help="Print theoretical and sampled h(d) instead of the diameters.")
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
-def psd_cmd(size_span, shape_a, shape_b, n_particles, n_classes, d_max, seed, curve, fmt) -> None:
-    """Sample a PSD (eqs. 1-3) and print the diameters (m), or the grading curves."""
+def psd_cmd(size_span, shape_a, shape_b, grading_csv, n_particles, n_classes, d_max, seed, curve, fmt) -> None:
+    """Sample a size distribution (the beta curve of eqs. 1-3, or a sieve CSV) and print the diameters (m),
+    or the grading curves."""
+    if (size_span is None) == (grading_csv is None):
+        raise ConfigError(
+            "psd: expected exactly one of --s (the beta curve) or --grading CSV, got "
+            + ("both" if grading_csv else "neither")
+        )
     raw = {
         "sample": {
-            "size_span": size_span,
+            "size_span": 0.5 if size_span is None else size_span,
             "shape_a": shape_a,
             "shape_b": shape_b,
+            "grading": str(Path(grading_csv).resolve()) if grading_csv else None,
             "n_particles": n_particles,
             "n_classes": n_classes,
             "d_max": d_max,
             "seed": seed,
         },
-        "sweep": {"grid": {"s": [size_span]}},
+        "sweep": {"grid": {"sample.seed": [seed]}},
     }
-    sample = config.from_dict(raw).sample
-    grading = psd.GradingCurve(sample.size_span, sample.shape_a, sample.shape_b, sample.d_max)
-    d = psd.sample_diameters(grading, sample.n_particles, sample.n_classes, sample.seed)
+    sample = dataclasses.asdict(config.from_dict(raw).sample)
+    shape = grading.curve_for(sample)
+    d = psd.sample_diameters(shape, grading.disk_count(sample, shape), sample["n_classes"], sample["seed"])
     if curve:
         ds, hs = psd.sampled_curve(d)
-        frame = pd.DataFrame({"d": ds, "h_sampled": hs, "h_theory": grading.h(ds)})
+        frame = pd.DataFrame({"d": ds, "h_sampled": hs, "h_theory": shape.h(ds)})
     else:
         frame = pd.DataFrame({"d": d})
     click.echo(
-        f"# d_min {grading.d_min:.5g} m, d_max {grading.d_max:.5g} m, "
-        f"fit max|h_sampled - h| = {psd.fit_error(grading, d):.4f}",
+        f"# d_min {shape.d_min:.5g} m, d_max {shape.d_max:.5g} m, "
+        f"fit max|h_sampled - h| = {psd.fit_error(shape, d):.4f}",
         err=True,
     )
     _emit(frame, fmt)
+
+
+@main.group("grading", short_help="Grading curves: place a sieve CSV on the paper's (s, a, b) map.")
+def grading_group() -> None:
+    """Grading curves (sieve CSVs: size, percent passing by mass)."""
+
+
+@grading_group.command("fit", short_help="Fit the paper's (s, a, b, d_max) to a sieve CSV; D10 ... Cc.")
+@click.argument("curve_csv", metavar="CURVE.csv", type=click.Path(dir_okay=False))
+@click.option("--format", "fmt", type=FORMATS, default="table")
+@handle_errors
+def grading_fit_cmd(curve_csv: str, fmt: str) -> None:
+    """Fit the paper's beta curve (s, a, b, d_max) to a sieve CSV by least squares on the cumulative curve,
+    with its residual, and print the engineers' D10, D30, D60 (mm), Cu and Cc."""
+    measured = grading.read_curve(curve_csv)
+    fit = grading.fit_beta(measured)
+    sizes = grading.characteristic_sizes(measured)
+    row = {
+        "curve": measured.name,
+        "d_min_mm": measured.d_min * 1e3,
+        "d_max_mm": measured.d_max * 1e3,
+        "fines_not_simulated_percent": 100.0 * measured.fines_fraction,
+        "s": fit["s"],
+        "a": fit["a"],
+        "b": fit["b"],
+        "fit_d_max_mm": fit["d_max"] * 1e3,
+        "fit_d_min_mm": fit["d_min"] * 1e3,
+        "residual_rms": fit["residual_rms"],
+        "residual_max": fit["residual_max"],
+        **{f"{k}_mm": v * 1e3 for k, v in sizes.items() if k.startswith("D")},
+        "Cu": sizes["Cu"],
+        "Cc": sizes["Cc"],
+    }
+    if fmt == "table":
+        for key, value in row.items():
+            click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
+    else:
+        _emit(pd.DataFrame([row]), fmt)
+
+
+@main.command("compare", short_help="Each modified grading against its prototype: (q/p)* change.")
+@click.argument("folder", type=click.Path(file_okay=False))
+@click.option("--format", "fmt", type=FORMATS, default="table", help="table: the sentences; csv/json: the table.")
+@handle_errors
+def compare_cmd(folder: str, fmt: str) -> None:
+    """Compare each variant of a finished campaign (scalped, scalped and replaced, scaled, in a device) with its
+    prototype: (q/p)* with its 95 % interval, the difference with its interval, the anisotropies side by side,
+    and one sentence each.  Writes compare/compare.csv, compare/compare.json and the figures."""
+    from . import plots
+
+    out = Path(folder)
+    table = compare.build(out)
+    paths = compare.write(out, table)
+    curves = compare.curves_of(out, table)
+    for material, entries in curves.items():
+        name = table.loc[table["material"] == material, "curve"].iloc[0]
+        unique = (table.drop_duplicates("material")["curve"] == name).sum() == 1
+        paths += plots.compare_gradings(out / "compare", name if unique else f"{name}_{material}", entries)
+    paths += plots.compare_strength(out / "compare", table)
+    if fmt == "table":
+        for text in table["sentence"]:
+            click.echo(text)
+        click.echo(f"wrote {len(paths)} files in {out / 'compare'}", err=True)
+    else:
+        _emit(table, fmt)
 
 
 @main.command("accuracy", short_help="Run an accuracy-cost study and price its tolerances.")

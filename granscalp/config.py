@@ -9,6 +9,7 @@ are data: YAML is read with a safe loader and nothing is evaluated.
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import difflib
 import math
@@ -140,6 +141,34 @@ class Subset:
         return [v for v in self.options if v in value]
 
 
+#: Folder that relative file names in a config are read from (the config file's own folder).
+_BASE_DIR: contextvars.ContextVar[Path] = contextvars.ContextVar("config_base_dir", default=Path("."))
+
+
+@dataclass(frozen=True)
+class CurveFile:
+    """A measured grading curve: a sieve CSV (relative to the config's folder), read and checked into plain
+    data; null: the paper's beta curve."""
+
+    def __call__(self, value: Any, key: str) -> Any:
+        from . import grading
+
+        if value is None:
+            return None
+        if isinstance(value, dict) and {"name", "size_m", "passing_percent"} <= set(value):
+            curve = grading.MeasuredCurve(value["size_m"], value["passing_percent"], str(value["name"]))
+            return curve.as_params()
+        if not isinstance(value, str) or not value.strip():
+            raise ConfigError(f"{key}: expected the path of a sieve CSV or null (the beta curve), got {value!r}")
+        path = Path(value)
+        if not path.is_absolute():
+            path = _BASE_DIR.get() / path
+        try:
+            return grading.curve_params(path)
+        except ConfigError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
+
+
 def _f(default: Any, check: Any, doc: str) -> Any:
     return field(default=default, metadata={"check": check, "doc": doc})
 
@@ -151,10 +180,29 @@ POSITIVE_INT = Number(lo=1, integer=True)
 # ------------------------------------------------------------------- sections
 @dataclass(frozen=True)
 class Sample:
-    """The grains: PSD of eqs. 1-3, count, density and initial placement."""
+    """The grains: grading (the PSD of eqs. 1-3 or a measured curve, and its modifications), count, density
+    and initial placement."""
 
-    n_particles: int | None = _f(1000, Number(lo=2, integer=True, optional=True), "number of disks; null: derived")
-    d_max: float = _f(0.15, POSITIVE, "largest diameter (m)")
+    n_particles: int | None = _f(
+        1000, Number(lo=2, integer=True, optional=True), "number of disks (unless a box sets it); null: derived"
+    )
+    grading: dict | None = _f(None, CurveFile(), "sieve CSV (size, % passing by mass); null: the beta curve")
+    scalp_above: float | None = _f(None, Number(lo=0.0, lo_open=True, optional=True), "scalp above this size (m)")
+    scalp_below: float | None = _f(None, Number(lo=0.0, lo_open=True, optional=True), "remove fines below (m)")
+    replace_from: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "scalp-and-replace: oversize mass put into [replace_from, scalp_above] (m)",
+    )
+    scale_factor: float = _f(1.0, Number(lo=1.0), "parallel scaling: every size divided by this")
+    device_width: float | None = _f(
+        None, Number(lo=0.0, lo_open=True, optional=True), "box width of a test device (m); sets the disk count"
+    )
+    box_width_in_dmax: float | None = _f(
+        None, Number(lo=0.0, lo_open=True, optional=True), "box width in d_max (e.g. a prototype); sets the count"
+    )
+    min_width_ratio: float = _f(6.0, POSITIVE, "refuse a box narrower than this many d_max")
+    d_max: float = _f(0.15, POSITIVE, "largest diameter of the beta curve (m)")
     size_span: float = _f(0.5, Number(lo=0.0, hi=1.0, hi_open=True), "s = (dmax-dmin)/(dmax+dmin)")
     shape_a: float = _f(1.0, POSITIVE, "beta shape parameter a")
     shape_b: float = _f(1.0, POSITIVE, "beta shape parameter b")
@@ -536,6 +584,14 @@ def from_dict(raw: dict, source: str = "", default_name: str = "campaign") -> Co
     for key in raw:
         if key not in SECTIONS:
             raise ConfigError(f"{key}: unknown section{_suggest(str(key), list(SECTIONS))}")
+    token = _BASE_DIR.set(Path(source).parent if source else Path("."))
+    try:
+        return _from_dict(raw, source, default_name)
+    finally:
+        _BASE_DIR.reset(token)
+
+
+def _from_dict(raw: dict, source: str, default_name: str) -> Config:
     raw = dict(raw)
     campaign = dict(raw.get("campaign") or {})
     campaign.setdefault("name", default_name)

@@ -6,7 +6,7 @@ The guards that watch a running engine live in ``yade_scripts/biaxial.py``
 
 from __future__ import annotations
 
-from . import engine
+from . import engine, grading
 from .errors import EngineError
 
 
@@ -26,10 +26,17 @@ def refusal(params: dict, guards: dict) -> str | None:
             f"the walls cannot hold the confining stress and the contact stress is no longer the boundary "
             f"stress; at most {guards['max_inertial_number']:g} (guards.max_inertial_number)"
         )
-    count = params["sample"]["n_particles"]
-    if count is not None and count < guards["min_particles"]:
+    if reason := grading.problem(params["sample"]):
+        return reason
+    count = grading.disk_count(params["sample"])
+    if count < guards["min_particles"]:
+        key = (
+            "sample.n_particles"
+            if grading.box_width(params["sample"], grading.curve_for(params["sample"])) is None
+            else "sample.device_width"
+        )
         return (
-            f"sample.n_particles: {count} disks are no representative volume (q/p would be one force chain); "
+            f"{key}: {count} disks are no representative volume (q/p would be one force chain); "
             f"at least {guards['min_particles']} (guards.min_particles)"
         )
     try:

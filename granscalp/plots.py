@@ -14,7 +14,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from . import campaign, fabric, psd, state, store  # noqa: E402
+from . import campaign, fabric, grading, psd, state, store  # noqa: E402
 
 
 def _save(fig, folder: Path, name: str) -> list[Path]:
@@ -42,19 +42,29 @@ def _by_b(table: pd.DataFrame):
         yield b, group.sort_values("s")
 
 
+def curve_label(sample: dict) -> str:
+    """A legend's name of a run's grading: (s, b) of the beta curve, or the measured curve and its variant."""
+    if sample.get("grading") is None:
+        text = f"s = {sample['size_span']:g}, b = {sample['shape_b']:g}"
+    else:
+        text = sample["grading"]["name"]
+    variant = grading.variant_label(sample)
+    return text if variant == "prototype" else f"{text}, {variant}"
+
+
 def grading_curves(out: Path, runs) -> list[Path]:
     """Fig. 1: theoretical h(d) (lines) and the sampled curves (points) of every swept (s, b)."""
     fig, ax = plt.subplots(figsize=(6, 4.5))
     seen = set()
     for run, path in runs:
         sample = run["params"]["sample"]
-        key = (sample["size_span"], sample["shape_a"], sample["shape_b"])
+        curve = grading.curve_for(sample)
+        key = (curve_label(sample), curve.d_min, curve.d_max)
         if key in seen:
             continue
         seen.add(key)
-        curve = psd.GradingCurve(*key, sample["d_max"])
         d = np.linspace(curve.d_min, curve.d_max, 200)
-        line = ax.plot(d / curve.d_max, curve.h(d), lw=1.2, label=f"s = {key[0]:g}, b = {key[2]:g}")[0]
+        line = ax.plot(d / curve.d_max, curve.h(d), lw=1.2, label=key[0])[0]
         diameters = 2 * store.read_snapshot_h5(path, "0000")["bodies"]["r"].to_numpy()
         ds, hs = psd.sampled_curve(diameters)
         step = max(1, len(ds) // 25)
@@ -62,7 +72,10 @@ def grading_curves(out: Path, runs) -> list[Path]:
     ax.set_xlabel(r"$d / d_{max}$")
     ax.set_ylabel(r"$h(d)$: area fraction finer than $d$")
     ax.set_title("Grading curves: theory (lines) and samples (points)")
-    ax.legend(fontsize=7, ncol=2)
+    if max(len(key[0]) for key in seen) > 30:  # variants' names: one column beside the axes
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    else:
+        ax.legend(fontsize=7, ncol=2)
     return _save(fig, out / "figures", "fig1_grading_curves")
 
 
@@ -265,3 +278,59 @@ def plot_campaign(out: Path) -> list[Path]:
             forces=True,
         )
     return paths
+
+
+def compare_gradings(folder: Path, material: str, entries: list[tuple[str, dict]]) -> list[Path]:
+    """``gradings_<material>``: percent passing against sieve size (log axis), the engineers' convention: the prototype and each
+    variant as simulated (solid) and the paper's beta curve fitted to each (dashed)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for label, sample in entries:
+        curve = grading.curve_for(sample)
+        d = np.geomspace(curve.d_min, curve.d_max, 300)
+        line = ax.plot(d * 1e3, 100.0 * curve.h(d), lw=1.6, label=label)[0]
+        fit = grading.fit_beta(curve)
+        beta = psd.BetaCurve(fit["s"], fit["a"], fit["b"], fit["d_max"])
+        db = np.geomspace(beta.d_min, beta.d_max, 300)
+        ax.plot(
+            db * 1e3,
+            100.0 * beta.h(db),
+            "--",
+            lw=1.0,
+            color=line.get_color(),
+            label=f"  beta fit: s = {fit['s']:.2f}, a = {fit['a']:.2f}, b = {fit['b']:.2f}",
+        )
+    ax.set_xscale("log")
+    ax.set_xlabel("sieve size (mm)")
+    ax.set_ylabel("percent passing by mass (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(
+        f"Gradings of {entries[0][1]['grading']['name'] if entries[0][1].get('grading') else 'the beta curve'}"
+    )
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    return _save(fig, folder, f"gradings_{material}")
+
+
+def compare_strength(folder: Path, table: pd.DataFrame) -> list[Path]:
+    """(q/p)* of the prototype and of each variant with their 95 % intervals (seed scatter included)."""
+    fig, ax = plt.subplots(figsize=(6.5, 0.6 + 0.55 * (len(table) + 1) * max(1, table["material"].nunique())))
+    labels, means, halves, colors = [], [], [], []
+    for _, group in table.groupby("material", sort=False):
+        first = group.iloc[0]
+        labels.append(f"{first['curve']}: prototype")
+        means.append(first["qp_star_prototype"])
+        halves.append(first["qp_star_prototype_ci95"])
+        colors.append("k")
+        for _, row in group.iterrows():
+            labels.append(row["variant"])
+            means.append(row["qp_star_variant"])
+            halves.append(row["qp_star_variant_ci95"])
+            colors.append("tab:red" if row["significant"] else "tab:blue")
+    y = np.arange(len(labels))[::-1]
+    for yi, m, h, c in zip(y, means, halves, colors):
+        ax.errorbar(m, yi, xerr=h, fmt="o", color=c, capsize=3)
+    ax.axvline(means[0], color="k", lw=0.8, ls=":")
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.set_xlabel(r"$(q/p)^*$ with 95 % interval (red: differs significantly from the prototype)")
+    ax.set_title("Steady-state strength of each grading")
+    return _save(fig, folder, "qp_star_by_variant")

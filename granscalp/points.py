@@ -20,7 +20,7 @@ from scipy import stats
 
 from . import campaign, summary
 from .state import write_atomic
-from .sweep import point_key
+from .sweep import label_value, point_key
 from .yade_scripts import steady
 
 #: Steady-state quantities pooled per point (each with its ``_sem`` in the run summary).
@@ -78,8 +78,14 @@ def build(out: Path) -> pd.DataFrame:
         keys[run["run_id"]] = key
         sample = run["params"]["sample"]
         named = ("sample.seed", "sample.size_span", "sample.shape_a", "sample.shape_b")
-        swept = {k: v for k, v in run["swept"].items() if k not in named}
-        labels[key] = {"s": sample["size_span"], "a": sample["shape_a"], "b": sample["shape_b"], **swept}
+        swept = {k: label_value(v) for k, v in run["swept"].items() if k not in named}
+        labels[key] = {
+            "s": sample["size_span"],
+            "a": sample["shape_a"],
+            "b": sample["shape_b"],
+            "curve": label_value(sample.get("grading")) or "beta",
+            **swept,
+        }
     done = runs[(runs["status"] == "completed") & runs["run_id"].isin(keys)]
     table = aggregate(done, done["run_id"].map(keys), labels)
     target = (doc.get("sweep") or {}).get("target_ci")

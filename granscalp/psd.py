@@ -1,6 +1,7 @@
-"""Particle size distribution of eqs. 1-3: a normalized beta function of the reduced diameter.
+"""Particle size distributions and their sampling; the paper's curve (eqs. 1-3) is a normalized beta
+function of the reduced diameter.
 
-The grading curve is the cumulative *area* fraction (2D) of disks finer than d::
+The paper's grading curve is the cumulative *area* fraction (2D) of disks finer than d::
 
     h(d) = I_x(a, b),   x = (d - d_min) / (d_max - d_min),
     d_min = d_max (1 - s) / (1 + s),
@@ -19,12 +20,71 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
+from scipy import optimize, special
+
+
+class GradingCurve:
+    """A grading curve: the cumulative area (in 2D with one density, mass) fraction finer than d.
+
+    Implementations give ``d_min``, ``d_max`` (m) and ``h(d)``; the sampling machinery below (classes of
+    equal width in d, area uniform in d within a class) is shared by all of them: the beta curve of the
+    paper (:class:`BetaCurve`), a measured sieve curve and its modifications (``granscalp.grading``).
+    """
+
+    name = "curve"
+
+    @property
+    def d_min(self) -> float:  # pragma: no cover - abstract
+        """Smallest diameter (m)."""
+        raise NotImplementedError
+
+    @property
+    def d_max(self) -> float:  # pragma: no cover - abstract
+        """Largest diameter (m)."""
+        raise NotImplementedError
+
+    def h(self, d: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """Cumulative area fraction finer than d (d in m), dimensionless, 0 at d_min and 1 at d_max."""
+        raise NotImplementedError
+
+    def class_edges(self, n_classes: int) -> np.ndarray:
+        """Diameters bounding the N_c classes (m), ascending."""
+        return np.linspace(self.d_min, self.d_max, n_classes + 1)
+
+    def class_area_shares(self, n_classes: int) -> np.ndarray:
+        """Fraction of the area in each class (h is 0 at d_min and 1 at d_max: they sum to 1)."""
+        return np.clip(np.diff(self.h(self.class_edges(n_classes))), 0.0, None)
+
+    def class_number_fractions(self, n_classes: int) -> np.ndarray:
+        """Expected fraction of the disks *by number* in each class."""
+        edges = self.class_edges(n_classes)
+        # Area uniform in d within a class: disks per unit area of solid = 4 / (pi d_lo d_hi).
+        per_area = 4.0 / (math.pi * edges[:-1] * edges[1:])
+        counts = self.class_area_shares(n_classes) * per_area
+        return counts / counts.sum()
+
+    def mean_disk_area(self, n_classes: int) -> float:
+        """Expected area of one disk (m^2 per unit thickness): within a class of number density ~ 1/d^2,
+        the mean of d^2 is d_lo d_hi."""
+        edges = self.class_edges(n_classes)
+        return float(math.pi / 4.0 * np.sum(self.class_number_fractions(n_classes) * edges[:-1] * edges[1:]))
+
+    def derived_count(self, n_classes: int, min_class_count: int) -> int:
+        """Disk count giving at least ``min_class_count`` disks in every class holding >= 0.1 % of the area."""
+        fractions = self.class_number_fractions(n_classes)
+        resolved = fractions[self.class_area_shares(n_classes) >= 1e-3]
+        return int(math.ceil(min_class_count / resolved.min()))
+
+    def d_passing(self, fraction: float) -> float:
+        """The diameter (m) finer than which ``fraction`` of the area lies (D10 is ``d_passing(0.1)``)."""
+        if self.d_max == self.d_min:
+            return self.d_max
+        return float(optimize.brentq(lambda d: float(self.h(d)) - fraction, self.d_min, self.d_max, xtol=1e-12))
 
 
 @dataclass(frozen=True)
-class GradingCurve:
-    """The theoretical PSD.
+class BetaCurve(GradingCurve):
+    """The PSD of the paper (eqs. 1-3).
 
     Parameters
     ----------
@@ -40,6 +100,7 @@ class GradingCurve:
     shape_a: float
     shape_b: float
     d_max: float = 0.15
+    name = "beta"
 
     @property
     def d_min(self) -> float:
@@ -56,27 +117,6 @@ class GradingCurve:
     def h(self, d: np.ndarray) -> np.ndarray:
         """Cumulative area fraction finer than d (eq. 3), dimensionless."""
         return special.betainc(self.shape_a, self.shape_b, self.reduced(d))
-
-    def class_edges(self, n_classes: int) -> np.ndarray:
-        """Diameters bounding the N_c classes (m), ascending."""
-        return np.linspace(self.d_min, self.d_max, n_classes + 1)
-
-    def class_number_fractions(self, n_classes: int) -> np.ndarray:
-        """Expected fraction of the disks *by number* in each class."""
-        edges = self.class_edges(n_classes)
-        area_share = np.diff(self.h(edges))
-        # Area uniform in d within a class: disks per unit area of solid = 4 / (pi d_lo d_hi).
-        per_area = 4.0 / (math.pi * edges[:-1] * edges[1:])
-        counts = area_share * per_area
-        return counts / counts.sum()
-
-    def derived_count(self, n_classes: int, min_class_count: int) -> int:
-        """Disk count giving at least ``min_class_count`` disks in every class holding >= 0.1 % of the area."""
-        edges = self.class_edges(n_classes)
-        area_share = np.diff(self.h(edges))
-        fractions = self.class_number_fractions(n_classes)
-        resolved = fractions[area_share >= 1e-3]
-        return int(math.ceil(min_class_count / resolved.min()))
 
 
 def _allocate(fractions: np.ndarray, total: int) -> np.ndarray:
@@ -95,7 +135,7 @@ def sample_diameters(curve: GradingCurve, n_particles: int, n_classes: int, seed
     Parameters
     ----------
     curve
-        The theoretical PSD.
+        The grading curve (any :class:`GradingCurve`).
     n_particles
         Number of disks.
     n_classes

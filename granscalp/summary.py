@@ -12,13 +12,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import campaign, state, store
+from . import campaign, state, store, sweep
 
 COLUMNS = [
     "run_id",
     "s",
     "a",
     "b",
+    "curve",
     "n_particles",
     "seed",
     "status",
@@ -84,13 +85,14 @@ def _row(run_dir: Path, params: dict, swept: dict, stale: bool) -> dict:
         "s": sample["size_span"],
         "a": sample["shape_a"],
         "b": sample["shape_b"],
+        "curve": sweep.label_value(sample.get("grading")) or "beta",
         "n_particles": sample["n_particles"],
         "seed": sample["seed"],
         "status": "stale" if stale else state.effective_state(run_dir),
     }
     for key, value in swept.items():
         if not key.startswith("sample.") or key.split(".")[1] not in ("size_span", "shape_a", "shape_b"):
-            row[key] = value
+            row[key] = sweep.label_value(value)
     if state.product_ok(run_dir):
         summary = store.read_attrs(run_dir / state.RESULT_FILE)["summary"]
         row.update({k: summary.get(k, np.nan) for k in COLUMNS if k in summary})

@@ -52,6 +52,11 @@ def params_hash(data: Any) -> str:
     return hashlib.sha256(canonical_json(data).encode()).hexdigest()
 
 
+def label_value(value: Any) -> Any:
+    """A swept value as tables and ids show it: a measured grading curve by its name."""
+    return value["name"] if isinstance(value, dict) and "name" in value else value
+
+
 def run_id(params: dict, swept: dict[str, Any]) -> str:
     """Deterministic id: readable swept values plus a hash of all parameters."""
     digest = params_hash(params)[:10]
@@ -62,6 +67,7 @@ def run_id(params: dict, swept: dict[str, Any]) -> str:
     shown.pop("sample.seed", None)  # the seed closes every id anyway
     for key, value in shown.items():
         label = LABELS.get(key, key.split(".")[-1])
+        value = label_value(value)
         text = f"{value:g}" if isinstance(value, float) else str(value)
         parts.append(f"{label}{text}")
     parts.append(f"seed{params['sample']['seed']}")

@@ -14,7 +14,7 @@ PAPER_B = [1, 2, 3, 4, 5]
 
 @pytest.mark.parametrize(("s", "a", "b"), [(0.2, 1, 1), (0.6, 1, 3), (0.9, 2, 5), (0.5, 0.5, 0.7)])
 def test_grading_curve_is_the_beta_cdf_of_the_reduced_diameter(s, a, b):
-    curve = psd.GradingCurve(s, a, b, d_max=0.15)
+    curve = psd.BetaCurve(s, a, b, d_max=0.15)
     d = np.linspace(curve.d_min, curve.d_max, 101)
     x = (d - curve.d_min) / (curve.d_max - curve.d_min)
     np.testing.assert_allclose(curve.h(d), stats.beta.cdf(x, a, b), atol=1e-12)
@@ -23,7 +23,7 @@ def test_grading_curve_is_the_beta_cdf_of_the_reduced_diameter(s, a, b):
 
 
 def test_class_area_shares_follow_the_curve():
-    curve = psd.GradingCurve(0.8, 1, 3)
+    curve = psd.BetaCurve(0.8, 1, 3)
     edges = curve.class_edges(20)
     shares = np.diff(curve.h(edges))
     expected = np.diff(stats.beta.cdf(np.linspace(0, 1, 21), 1, 3))
@@ -37,7 +37,7 @@ def test_class_area_shares_follow_the_curve():
 @pytest.mark.parametrize("s", PAPER_S)
 @pytest.mark.parametrize("b", PAPER_B)
 def test_sampled_psd_fits_within_0p02_at_3000_disks(s, b):
-    curve = psd.GradingCurve(s, 1, b)
+    curve = psd.BetaCurve(s, 1, b)
     d = psd.sample_diameters(curve, 3000, 20, seed=1)
     assert d.size == 3000
     assert d.min() >= curve.d_min * (1 - 1e-12)
@@ -46,7 +46,7 @@ def test_sampled_psd_fits_within_0p02_at_3000_disks(s, b):
 
 
 def test_sampling_is_deterministic_per_seed():
-    curve = psd.GradingCurve(0.6, 1, 3)
+    curve = psd.BetaCurve(0.6, 1, 3)
     a = psd.sample_diameters(curve, 500, 20, seed=7)
     b = psd.sample_diameters(curve, 500, 20, seed=7)
     c = psd.sample_diameters(curve, 500, 20, seed=8)
@@ -56,22 +56,22 @@ def test_sampling_is_deterministic_per_seed():
 
 def test_fit_error_detects_a_wrong_distribution():
     """The metric is not blind: samples of b = 1 judged against b = 5 fail it."""
-    right = psd.GradingCurve(0.8, 1, 1)
-    wrong = psd.GradingCurve(0.8, 1, 5)
+    right = psd.BetaCurve(0.8, 1, 1)
+    wrong = psd.BetaCurve(0.8, 1, 5)
     d = psd.sample_diameters(right, 3000, 20, seed=1)
     assert psd.fit_error(wrong, d) > 0.2
 
 
 def test_monodisperse_limit():
-    curve = psd.GradingCurve(0.0, 1, 1)
+    curve = psd.BetaCurve(0.0, 1, 1)
     d = psd.sample_diameters(curve, 100, 20, seed=1)
     np.testing.assert_array_equal(d, np.full(100, 0.15))
 
 
 def test_derived_count_grows_with_b():
-    counts = [psd.GradingCurve(0.6, 1, b).derived_count(20, 10) for b in (1, 3, 5)]
+    counts = [psd.BetaCurve(0.6, 1, b).derived_count(20, 10) for b in (1, 3, 5)]
     assert counts == sorted(counts)
-    curve = psd.GradingCurve(0.6, 1, 3)
+    curve = psd.BetaCurve(0.6, 1, 3)
     n = curve.derived_count(20, 10)
     shares = np.diff(curve.h(curve.class_edges(20)))
     counts_per_class = curve.class_number_fractions(20) * n

@@ -1,0 +1,167 @@
+"""Does a modified grading change the strength?  Each variant of a material against its prototype.
+
+A campaign's points (``points.build``: seeds pooled, 95 % intervals holding the seed-to-seed scatter) are
+grouped by material: every parameter but the grading's modifications, the box and the disk count.  In each
+group the prototype is the point with no modification and no device (``grading.is_prototype``); every other
+point is a variant.  The difference of the variant's mean from the prototype's has the Welch interval
+
+    t_{0.975, nu} sqrt(se_p^2 + se_v^2),   se = ci95 / t_{0.975, n-1}  (1.96 for one seed),
+
+with nu from Welch-Satterthwaite (n - 1 per point; a point of one seed counts as known, nu = inf).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from . import campaign, grading, points
+from .errors import CampaignError
+from .state import write_atomic
+from .sweep import params_hash, point_key
+
+#: Keys of ``sample`` a variant may change from its prototype (the rest defines the material).
+VARIANT_KEYS = (
+    "scalp_above",
+    "scalp_below",
+    "replace_from",
+    "scale_factor",
+    "device_width",
+    "box_width_in_dmax",
+    "n_particles",
+    "seed",
+)
+#: Quantities set side by side: strength, then the anisotropies of eqs. 4-6.
+QUANTITIES = ("qp_star", "qp_peak", "a_c", "a_ln", "a_fn", "a_ft", "solid_fraction", "z")
+
+
+def material_key(params: dict) -> str:
+    """Hash of a run's parameters without what a variant changes: the material and its test."""
+    material = copy.deepcopy(params)
+    for key in VARIANT_KEYS:
+        material["sample"].pop(key, None)
+    return params_hash(material)[:10]
+
+
+def _standard_error(ci95: float, n: int) -> float:
+    return ci95 / (stats.t.ppf(0.975, n - 1) if n >= 2 else 1.959963984540054)
+
+
+def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[float, float]:
+    """Variant minus prototype of ``quantity`` and its 95 % Welch half-width."""
+    se_p = _standard_error(float(proto[f"{quantity}_ci95"]), int(proto["n_replicates"]))
+    se_v = _standard_error(float(variant[f"{quantity}_ci95"]), int(variant["n_replicates"]))
+    var = se_p**2 + se_v**2
+    parts = [
+        (se**2) ** 2 / (n - 1) for se, n in ((se_p, proto["n_replicates"]), (se_v, variant["n_replicates"])) if n >= 2
+    ]
+    nu = var**2 / sum(parts) if parts and var > 0 else math.inf
+    crit = stats.t.ppf(0.975, nu) if math.isfinite(nu) else stats.norm.ppf(0.975)
+    return float(variant[quantity] - proto[quantity]), float(crit * math.sqrt(var))
+
+
+def sentence(label: str, diff: float, half: float, seeds_measured: bool) -> str:
+    """One line a report can quote, e.g. "scalping at 50 mm changes (q/p)* by -0.004 +- 0.010 (95 %): no
+    significant change"."""
+    if not math.isfinite(diff) or not math.isfinite(half):
+        verdict = "not measured (a point has no finished run)"
+    elif abs(diff) <= half:
+        verdict = "no significant change"
+    else:
+        verdict = f"a significant {'increase' if diff > 0 else 'decrease'}"
+    text = f"{label} changes (q/p)* by {diff:+.3f} +- {half:.3f} (95 %): {verdict}"
+    return text if seeds_measured else text + " (one seed: the interval holds no seed-to-seed scatter)"
+
+
+def build(out: Path) -> pd.DataFrame:
+    """The comparison table of the finished campaign in ``out``: one row per variant."""
+    out = Path(out)
+    doc = campaign.read_resolved(out)
+    table = points.build(out)
+    samples, materials = {}, {}
+    for run in doc["runs"]:
+        key = point_key(run["params"])
+        samples[key] = run["params"]["sample"]
+        materials[key] = material_key(run["params"])
+    if table.empty:
+        raise CampaignError(f"compare: expected completed runs in {out}, got none")
+    rows = []
+    for material, group in table.groupby(table["point"].map(materials), sort=False):
+        protos = [i for i in group.index if grading.is_prototype(samples[str(group.loc[i, "point"])])]
+        if len(protos) != 1:
+            raise CampaignError(
+                f"compare: expected one prototype point (no scalping, replacement, scaling or device) for "
+                f"material {material}, got {len(protos)} among {len(group)} completed points"
+            )
+        proto = group.loc[protos[0]]
+        proto_sample = samples[proto["point"]]
+        for i in group.index:
+            if i == protos[0]:
+                continue
+            variant = group.loc[i]
+            sample = samples[variant["point"]]
+            label = grading.variant_label(sample)
+            row = {
+                "material": material,
+                "curve": proto["curve"],
+                "variant": label,
+                "prototype_point": proto["point"],
+                "variant_point": variant["point"],
+                "d_max_prototype_mm": grading.curve_for(proto_sample).d_max * 1e3,
+                "d_max_variant_mm": grading.curve_for(sample).d_max * 1e3,
+                "n_seeds_prototype": int(proto["n_replicates"]),
+                "n_seeds_variant": int(variant["n_replicates"]),
+            }
+            for q in QUANTITIES:
+                if q not in group:
+                    continue
+                row[f"{q}_prototype"] = float(proto[q])
+                row[f"{q}_prototype_ci95"] = float(proto[f"{q}_ci95"])
+                row[f"{q}_variant"] = float(variant[q])
+                row[f"{q}_variant_ci95"] = float(variant[f"{q}_ci95"])
+                row[f"{q}_difference"], row[f"{q}_difference_ci95"] = difference(proto, variant, q)
+            seeds = bool(proto["seed_scatter"]) and bool(variant["seed_scatter"])
+            row["significant"] = bool(abs(row["qp_star_difference"]) > row["qp_star_difference_ci95"])
+            row["sentence"] = sentence(label, row["qp_star_difference"], row["qp_star_difference_ci95"], seeds)
+            rows.append(row)
+    if not rows:
+        raise CampaignError(
+            f"compare: expected completed variants (scalped, replaced, scaled or in a device) beside a prototype "
+            f"in {out}, got {len(table)} points and no variant"
+        )
+    return pd.DataFrame(rows)
+
+
+def write(out: Path, table: pd.DataFrame) -> list[Path]:
+    """``compare/compare.csv`` and ``compare/compare.json`` (records), written atomically."""
+    folder = Path(out) / "compare"
+    folder.mkdir(parents=True, exist_ok=True)
+    csv_path, json_path = folder / "compare.csv", folder / "compare.json"
+    write_atomic(csv_path, table.to_csv(index=False))
+    records = json.loads(table.to_json(orient="records"))
+    write_atomic(json_path, json.dumps(records, indent=1) + "\n")
+    return [csv_path, json_path]
+
+
+def curves_of(out: Path, table: pd.DataFrame) -> dict[str, list[tuple[str, dict]]]:
+    """Material -> (label, sample parameters) of its prototype and each variant, for the figures."""
+    doc = campaign.read_resolved(Path(out))
+    samples = {point_key(run["params"]): run["params"]["sample"] for run in doc["runs"]}
+    curves: dict[str, list[tuple[str, dict]]] = {}
+    for material, group in table.groupby("material", sort=False):
+        first = group.iloc[0]
+        entries = [("prototype", samples[first["prototype_point"]])]
+        entries += [(row["variant"], samples[row["variant_point"]]) for _, row in group.iterrows()]
+        curves[str(material)] = entries
+    return curves
+
+
+def passing_percent(sample: dict, sizes_m: np.ndarray) -> np.ndarray:
+    """Percent passing by mass of a run's grading at ``sizes_m`` (the simulated grains)."""
+    return 100.0 * grading.curve_for(sample).h(sizes_m)

@@ -1,0 +1,118 @@
+"""The scalping example (configs/scalping.yaml) end to end on a tiny scene, with the real engine, and compare."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from scipy import stats
+
+from granscalp import compare, grading
+
+from .conftest import ROOT, invoke
+
+pytestmark = pytest.mark.slow
+EXAMPLE = ROOT / "configs" / "scalping.yaml"
+
+
+@pytest.fixture(scope="module")
+def scalping_campaign(tmp_path_factory, yade_available):
+    """configs/scalping.yaml made tiny: boxes of 4 d_max and a 0.3 m device, 2 % of shear, 2 seeds."""
+    raw = yaml.safe_load(EXAMPLE.read_text())
+    raw["sample"]["grading"] = str(ROOT / "configs" / raw["sample"]["grading"])
+    raw["sample"]["min_width_ratio"] = 3.0
+    raw["loading"].update(axial_strain=0.02, export_interval=0.005, steady_state_start=0.01)
+    raw["compaction"]["max_steps"] = 300000
+    zipped = raw["sweep"]["zip"]
+    zipped["sample.box_width_in_dmax"] = [4, None, None, None, None]
+    zipped["sample.device_width"] = [None, 0.3, 0.3, 0.3, 0.3]
+    raw["sweep"]["replicates"] = 2
+    folder = tmp_path_factory.mktemp("scalping")
+    path = folder / "scalping.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = folder / "campaign"
+    result = invoke("sweep", str(path), "--out", str(out), "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_every_variant_completes_with_the_count_its_box_gives(scalping_campaign):
+    table = pd.read_csv(scalping_campaign / "summary.csv")
+    assert len(table) == 10
+    assert (table["status"] == "completed").all()
+    assert (table["curve"] == "rockfill").all()
+    doc = yaml.safe_load((scalping_campaign / "campaign.yaml").read_text())
+    for run in doc["runs"]:
+        sample = run["params"]["sample"]
+        row = table[table["run_id"] == run["run_id"]].iloc[0]
+        assert row["n_particles"] == grading.disk_count(sample)  # the engine got the box's count
+        result = json.loads((scalping_campaign / run["run_id"] / "params.json").read_text())
+        assert result["sample"]["grading"]["name"] == "rockfill"
+        # The simulated disks follow the modified curve: none above its d_max (scalped), as sampled.
+        assert row["psd_fit_error"] < 0.1
+
+
+def test_compare_prints_one_sentence_per_variant_and_writes_its_tables(scalping_campaign):
+    result = invoke("compare", str(scalping_campaign))
+    assert result.exit_code == 0, result.output
+    sentences = [line for line in result.output.splitlines() if "changes (q/p)* by" in line]
+    assert len(sentences) == 4
+    assert sentences[0].startswith("scalping at 56 mm, in a 0.3 m device changes (q/p)* by ")
+    assert any(s.startswith("scalp-and-replace at 56 mm (replaced from 20 mm)") for s in sentences)
+    assert any(s.startswith("parallel scaling by 1/1.5") for s in sentences)
+    table = pd.read_csv(scalping_campaign / "compare" / "compare.csv")
+    records = json.loads((scalping_campaign / "compare" / "compare.json").read_text())
+    assert len(table) == len(records) == 4
+    # The difference is the variant's mean minus the prototype's, with Welch's interval: recomputed here
+    # from the runs' own (q/p)* by scipy.
+    runs = pd.read_csv(scalping_campaign / "summary.csv")
+    doc = yaml.safe_load((scalping_campaign / "campaign.yaml").read_text())
+    labels = {r["run_id"]: grading.variant_label(r["params"]["sample"]) for r in doc["runs"]}
+    runs["variant"] = runs["run_id"].map(labels)
+    means = runs.groupby("variant")["qp_star"].mean()
+    for _, row in table.iterrows():
+        assert row["qp_star_difference"] == pytest.approx(means[row["variant"]] - means["prototype"], abs=1e-12)
+        welch = stats.ttest_ind(
+            runs.loc[runs["variant"] == row["variant"], "qp_star"],
+            runs.loc[runs["variant"] == "prototype", "qp_star"],
+            equal_var=False,
+        )
+        low, high = welch.confidence_interval(0.95)
+        assert row["qp_star_difference_ci95"] == pytest.approx((high - low) / 2, rel=1e-9)
+        assert row["significant"] == (not low <= 0.0 <= high)
+        assert np.isfinite(row[["a_c_difference", "a_fn_difference", "a_ft_difference"]].astype(float)).all()
+    for name in ("qp_star_by_variant.png", "gradings_rockfill.png"):
+        assert (scalping_campaign / "compare" / name).stat().st_size > 10_000
+
+
+def test_compare_without_a_prototype_is_one_line(tmp_path, scalping_campaign):
+    import shutil
+
+    copy = tmp_path / "noproto"
+    shutil.copytree(scalping_campaign, copy)
+    doc = yaml.safe_load((copy / "campaign.yaml").read_text())
+    for run in doc["runs"]:
+        if grading.is_prototype(run["params"]["sample"]):
+            shutil.rmtree(copy / run["run_id"])
+    result = invoke("compare", str(copy))
+    assert result.exit_code == 2
+    assert result.output.strip().count("\n") == 0
+    assert "expected one prototype point" in result.output
+
+
+def test_welch_interval_of_a_difference_against_scipy():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.30, 0.02, 4), rng.normal(0.32, 0.01, 6)
+    ci = {x: stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)) for x, v in (("a", a), ("b", b))}
+    proto = pd.Series({"qp_star": a.mean(), "qp_star_ci95": ci["a"], "n_replicates": 4})
+    variant = pd.Series({"qp_star": b.mean(), "qp_star_ci95": ci["b"], "n_replicates": 6})
+    diff, half = compare.difference(proto, variant, "qp_star")
+    welch = stats.ttest_ind(b, a, equal_var=False)
+    low, high = welch.confidence_interval(0.95)
+    assert diff == pytest.approx(b.mean() - a.mean())
+    assert half == pytest.approx((high - low) / 2, rel=1e-9)
+    assert "no significant change" in compare.sentence("x", 0.004, 0.010, True)
+    assert "significant decrease" in compare.sentence("x", -0.02, 0.010, True)
