@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import normal_stiffness
+from .grading import COMPACTED_SOLID_FRACTION
 from .yade_scripts import kinematics
 
 DEFAULT = Path(__file__).with_name("calibration.json")
@@ -50,10 +51,6 @@ def shear_steps(params: dict, diameters: np.ndarray) -> float:
     m_min = rho * math.pi * (float(diameters.min()) / 2) ** 2 * float(sample["thickness"])
     dt = kinematics.timestep(engine["fixed_timestep"] or engine["timestep_cap"], m_min, normal_stiffness(params))
     return float(loading["axial_strain"]) / (rate_ * dt)
-
-
-#: Solid fraction of a compacted packing, for the box-size estimate (0.83-0.86 measured in the demo).
-COMPACTED_SOLID_FRACTION = 0.84
 
 
 def box_width_in_dmax(diameters: np.ndarray, aspect_ratio: float = 1.0) -> float:

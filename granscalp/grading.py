@@ -263,7 +263,8 @@ def curve_for(sample: dict) -> GradingCurve:
     return modified.base if unchanged else modified
 
 
-#: Solid fraction of a compacted packing (0.83-0.86 measured in the demo), for a box's disk count.
+#: Solid fraction of a compacted packing (0.83-0.86 measured in the demo): a box's disk count, and the
+#: dry run's box width.
 COMPACTED_SOLID_FRACTION = 0.84
 
 

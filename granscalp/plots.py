@@ -280,9 +280,9 @@ def plot_campaign(out: Path) -> list[Path]:
     return paths
 
 
-def compare_gradings(folder: Path, material: str, entries: list[tuple[str, dict]]) -> list[Path]:
-    """``gradings_<material>``: percent passing against sieve size (log axis), the engineers' convention: the prototype and each
-    variant as simulated (solid) and the paper's beta curve fitted to each (dashed)."""
+def compare_gradings(folder: Path, name: str, entries: list[tuple[str, dict]]) -> list[Path]:
+    """``gradings_<name>``: percent passing against sieve size (log axis), the engineers' convention: the
+    prototype and each variant as simulated (solid) and the paper's beta curve fitted to each (dashed)."""
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label, sample in entries:
         curve = grading.curve_for(sample)
@@ -308,7 +308,7 @@ def compare_gradings(folder: Path, material: str, entries: list[tuple[str, dict]
         f"Gradings of {entries[0][1]['grading']['name'] if entries[0][1].get('grading') else 'the beta curve'}"
     )
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    return _save(fig, folder, f"gradings_{material}")
+    return _save(fig, folder, f"gradings_{name}")
 
 
 def compare_strength(folder: Path, table: pd.DataFrame) -> list[Path]:
