@@ -1,8 +1,11 @@
 """A bare YADE shear on a run's saved packing: the same engines, walls driven as granscalp drives them, and a
 controller that only sets the lateral forces (no guards, no series, no exports, no progress).
 
-Run by YADE's interpreter:  python3 bare_shear.py MODULE_PATH RUN_DIR STEPS  -> prints JSON {steps, seconds}.
-The baseline of ``benchmarks.run overhead``.
+Run by YADE's interpreter:  python3 bare_shear.py MODULE_PATH RUN_DIR STEPS [timing]  -> prints JSON
+{steps, seconds, threads}.  The baseline of ``benchmarks.run overhead``.  With ``timing``, YADE's timer is on
+(``O.timingEnabled``: it costs time itself, so such a run is only for the shares) and the JSON adds each engine's
+nanoseconds (``execTime``, the same as ``timingInfo.nsec``) and its share of their sum, by class name.  The
+threads are OpenMP's (OMP_NUM_THREADS).
 """
 
 import json
@@ -16,6 +19,7 @@ from yade.minieigenHP import Vector3  # noqa: E402
 
 O = yade.Omega()  # noqa: E741  (YADE's own name)
 run_dir, steps = sys.argv[2], int(sys.argv[3])
+timing = len(sys.argv) > 4 and sys.argv[4] == "timing"
 params = json.load(open(run_dir + "/params.json"))
 info = json.load(open(run_dir + "/engine.json"))
 O.load(params["packing"]["path"])
@@ -45,7 +49,17 @@ for wid, sign in ((BOTTOM, 1.0), (TOP, -1.0)):
     O.bodies[wid].state.blockedDOFs = "xyzXYZ"
     O.bodies[wid].state.vel = Vector3(0, sign * 0.5 * info["strain_rate"] * height, 0)
 control()
-O.timingEnabled = False
+O.timingEnabled = timing
+for e in O.engines:
+    e.execTime, e.execCount = 0, 0
 t0 = time.time()
 O.run(steps, True)
-print(json.dumps({"steps": steps, "seconds": time.time() - t0}))
+result = {"steps": steps, "seconds": time.time() - t0, "threads": O.numThreads}
+if timing:
+    nsec = {}
+    for e in O.engines:
+        name = type(e).__name__
+        nsec[name] = nsec.get(name, 0) + int(e.execTime)
+    total = float(sum(nsec.values()))
+    result.update(nsec=nsec, share=dict((k, v / total) for k, v in nsec.items()))
+print(json.dumps(result))

@@ -1,6 +1,6 @@
 """`make bench`: speed and accuracy, as ratios measured side by side in one run.
 
-    python -m benchmarks.run [accuracy] [effects] [reuse] [reduction]   (default: all)
+    python -m benchmarks.run [scaling] [overhead] [overhead_10k] [accuracy] ...   (default: all but OPTIONAL)
 
 Each engine benchmark runs the real engine on one small scene, one run at a
 time (so the runs share the machine equally), and reports wall times as
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from granscalp import campaign, config, engine, launcher, progress, store, sweep
+from granscalp import campaign, config, engine, launcher, progress, state, store, sweep
 
 OUT = Path("runs/bench")
 BASE = {
@@ -26,6 +26,29 @@ BASE = {
     "loading": {"axial_strain": 0.06, "export_interval": 0.005, "steady_state_start": 0.02},
     "compaction": {"max_steps": 400000},
 }
+
+
+def _cpu_clock() -> tuple[float, float, float]:
+    """(wall clock, busy CPU seconds of the whole machine, CPU seconds of this process and its reaped children)."""
+    import os
+    import resource
+
+    with open("/proc/stat") as fh:
+        user, nice, system, _idle, _iowait, irq, softirq, steal = (int(v) for v in fh.readline().split()[1:9])
+    busy = (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    own = sum(
+        getattr(resource.getrusage(who), k)
+        for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+        for k in ("ru_utime", "ru_stime")
+    )
+    return time.perf_counter(), busy, own
+
+
+def foreign_cores(since: tuple[float, float, float]) -> float:
+    """Cores' worth of CPU that processes not started here used since ``since`` (a :func:`_cpu_clock`): how much
+    of the machine someone else took while a figure was measured (0 on a quiet machine)."""
+    now = _cpu_clock()
+    return ((now[1] - since[1]) - (now[2] - since[2])) / (now[0] - since[0])
 
 
 def run_sequentially(raw: dict, folder: Path) -> list[dict]:
@@ -39,8 +62,14 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
         reporter = progress.PlainReporter(period_s=1e9)
         reporter.started(1, 0)
         t0 = time.perf_counter()
+        clock = _cpu_clock()
         final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
-        row = {**spec.swept, "status": final["status"], "wall_time_s": time.perf_counter() - t0}
+        row = {
+            **spec.swept,
+            "status": final["status"],
+            "wall_time_s": time.perf_counter() - t0,
+            "foreign_cores": foreign_cores(clock),
+        }
         if final["status"] == "completed":
             path = folder / spec.run_id / "result.h5"
             attrs = store.read_attrs(path)
@@ -379,59 +408,361 @@ def reload(sizes=(4000, 10000)) -> dict[str, pd.DataFrame]:
     return {"reload_contacts": table}
 
 
-def _bare(run_dir: Path, steps: int) -> float:
-    """Steps/s of a bare YADE shear (benchmarks/bare_shear.py) on the packing of ``run_dir``."""
+def _bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) -> dict:
+    """A bare YADE shear (benchmarks/bare_shear.py) on the packing of ``run_dir``: its JSON (steps, seconds,
+    threads; with ``timing``, each engine's nanoseconds and share)."""
     import json
     import os
     import subprocess
 
     build = engine.find_build("double")
     script = Path(__file__).with_name("bare_shear.py")
+    clock = _cpu_clock()
     done = subprocess.run(
-        [build.interpreter, str(script), build.module_path, str(run_dir.resolve()), str(steps)],
+        [build.interpreter, str(script), build.module_path, str(run_dir.resolve()), str(steps)]
+        + (["timing"] if timing else []),
         capture_output=True,
         text=True,
         check=True,
         env={k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
-        | {"OMP_NUM_THREADS": "1"},
+        | {"OMP_NUM_THREADS": str(threads)},
     )
-    result = json.loads(done.stdout.strip().splitlines()[-1])
-    return result["steps"] / result["seconds"]
+    return {**json.loads(done.stdout.strip().splitlines()[-1]), "foreign_cores": foreign_cores(clock)}
 
 
-def overhead(sizes=(2000,)) -> dict[str, pd.DataFrame]:
+def _bare(run_dir: Path, steps: int) -> float:
+    """Steps/s of a bare YADE shear (one thread, timer off) on the packing of ``run_dir``."""
+    result = _bare_run(run_dir, steps)
+    return result["steps"] / result["seconds"], result["foreign_cores"]
+
+
+def overhead(
+    sizes=(2000,), strain: float = 0.01, title: str = "overhead", span: float = 0.5, on_scaling_packing: bool = False
+) -> dict[str, pd.DataFrame]:
     """Steps/s of granscalp's shear against a bare YADE loop of the same engines on the same packing, and what
     each of granscalp's periodic tasks costs (each variant leaves one out), one run at a time, bare first and
-    last."""
+    last.  Every variant runs in one folder, so all share the packing the first one makes (with
+    ``on_scaling_packing``, the folder and packing of ``scaling`` at that N and s)."""
     rows = []
     for n in sizes:
-        raw = {
-            **BASE,
-            "sample": {**BASE["sample"], "n_particles": n, "seed": 1},
-            "loading": {"axial_strain": 0.01, "export_interval": 0.002, "steady_state_start": 0.005},
-            "compaction": {"max_steps": 5_000_000},
-            "sweep": {"grid": {"s": [0.5]}},
-        }
-        folder = OUT / "overhead" / f"n{n}"
+        loading = {"axial_strain": strain, "export_interval": strain / 5, "steady_state_start": strain / 2}
+        if on_scaling_packing:
+            raw = {**scaling_config(n, span), "loading": loading}
+            folder = OUT / "scaling" / f"n{n}_s{span}"
+        else:
+            raw = {
+                **BASE,
+                "sample": {**BASE["sample"], "n_particles": n, "seed": 1},
+                "loading": loading,
+                "compaction": {"max_steps": 5_000_000},
+                "sweep": {"grid": {"s": [span]}},
+            }
+            folder = OUT / "overhead" / f"n{n}"
         (default,) = run_sequentially(raw, folder)
         run_dir = next(p.parent for p in folder.glob("*/result.h5"))
         steps = int(default["shear_steps"])
-        rows.append({"n_particles": n, "variant": "bare YADE", "shear_steps_per_s": _bare(run_dir, steps)})
+        speed, foreign = _bare(run_dir, steps)
+        rows.append({"n_particles": n, "variant": "bare YADE", "shear_steps_per_s": speed, "foreign_cores": foreign})
         variants = (
             ("granscalp", {}),
             ("no dense series", {"engine": {"history_period": 10**9}}),
             ("no guards", {"guards": {"check_period": 10**9}}),
-            ("2 exports, not 5", {"loading": {**raw["loading"], "export_interval": 0.005}}),
+            ("2 exports, not 5", {"loading": {**raw["loading"], "export_interval": strain / 2}}),
             ("granscalp (again)", {}),
         )
         for label, change in variants:
-            (row,) = run_sequentially({**raw, **change}, OUT / "overhead" / f"n{n}-{len(rows)}")
-            rows.append({"n_particles": n, "variant": label, "shear_steps_per_s": row["shear_steps_per_s"]})
-        rows.append({"n_particles": n, "variant": "bare YADE (again)", "shear_steps_per_s": _bare(run_dir, steps)})
+            (row,) = run_sequentially({**raw, **change}, folder)
+            rows.append(
+                {
+                    "n_particles": n,
+                    "variant": label,
+                    "shear_steps_per_s": row["shear_steps_per_s"],
+                    "foreign_cores": row["foreign_cores"],
+                }
+            )
+        speed, foreign = _bare(run_dir, steps)
+        rows.append(
+            {"n_particles": n, "variant": "bare YADE (again)", "shear_steps_per_s": speed, "foreign_cores": foreign}
+        )
     table = pd.DataFrame(rows)
     bare = table[table["variant"].str.startswith("bare")].groupby("n_particles")["shear_steps_per_s"].mean()
     table["ratio_to_bare"] = table["shear_steps_per_s"] / table["n_particles"].map(bare)
-    return {"overhead": table}
+    return {title: table}
+
+
+def overhead_10k() -> dict[str, pd.DataFrame]:
+    """The overhead benchmark at 10,000 disks, s = 0.2, 0.5 % of shear (~2,700 steps), on the packing of
+    ``scaling`` (one compaction at 10,000 disks less); then granscalp against bare YADE alone, alternated four
+    times each (bare, granscalp, granscalp, bare, ...), with two exports in the 0.5 % (4x the paper's density)."""
+    tables = overhead(sizes=(10000,), strain=0.005, title="overhead_10k", span=0.2, on_scaling_packing=True)
+    return {**tables, "overhead_10k_alternated": overhead_alternated(10000, 0.2, 0.005)}
+
+
+def overhead_alternated(n: int, span: float, strain: float) -> pd.DataFrame:
+    """Shear steps/s of granscalp (two exports in the shear: the fewest a config allows) and of the bare loop on
+    the packing of ``scaling`` at (n, span), alternated bare, granscalp, granscalp, bare, twice; each against the
+    mean of the bare runs."""
+    raw = {
+        **scaling_config(n, span),
+        "loading": {"axial_strain": strain, "export_interval": strain / 2, "steady_state_start": strain / 2},
+    }
+    folder = OUT / "scaling" / f"n{n}_s{span}"
+    (first,) = run_sequentially(raw, folder)  # not counted: it makes sure of the packing and gives the steps
+    run_dir = folder / sweep.expand(config.from_dict(raw))[0].run_id
+    rows = []
+    for k, variant in enumerate(["bare YADE", "granscalp", "granscalp", "bare YADE"] * 2):
+        if variant == "bare YADE":
+            speed, foreign = _bare(run_dir, int(first["shear_steps"]))
+        else:
+            (row,) = run_sequentially(raw, folder)
+            speed, foreign = row["shear_steps_per_s"], row["foreign_cores"]
+        rows.append(
+            {"n_particles": n, "order": k, "variant": variant, "shear_steps_per_s": speed, "foreign_cores": foreign}
+        )
+    table = pd.DataFrame(rows)
+    bare = table.loc[table["variant"] == "bare YADE", "shear_steps_per_s"].mean()
+    table["ratio_to_bare_mean"] = table["shear_steps_per_s"] / bare
+    return table
+
+
+#: Shear strain of each size in ``scaling``: >= 10 s of one-thread shear at N <= 10,000, >= 30 s above.
+SCALING_STRAIN = {1000: 0.045, 10000: 0.004, 30000: 0.003, 70000: 0.002}
+#: Size spans of each size in ``scaling``: s = 0.8 at 30,000 is left out (its compaction takes ~2x the steps of
+#: s = 0.2), and 70,000 is a benchmark of its own (``scaling_70k``: its compaction alone takes about an hour on
+#: 2 cores).
+SCALING_SPANS = {1000: (0.2, 0.8), 10000: (0.2, 0.8), 30000: (0.2,)}
+#: The paper's shear (configs/paper.yaml): 30 % axial strain, a snapshot every 1 % (and the compacted one).
+PAPER_STRAIN, PAPER_SNAPSHOTS = 0.3, 31
+
+_HOST_PROBE = """
+import json, resource, sys, tempfile, time
+from pathlib import Path
+from granscalp import reduce, store
+run_dir, copies = Path(sys.argv[1]), int(sys.argv[2])
+files = sorted((run_dir / "snapshots").glob("snap_*.npz"))
+t0 = time.perf_counter()
+snaps = []
+for k in range(copies):
+    snap = store.read_snapshot(files[k % len(files)])
+    snap["index"] = k
+    snaps.append(snap)
+tables, _ = store.read_history(run_dir)
+t1 = time.perf_counter()
+reduced = reduce.reduce_snapshots(snaps, json.load(open(run_dir / "params.json"))["sample"]["thickness"])
+t2 = time.perf_counter()
+with tempfile.TemporaryDirectory() as tmp:
+    path = Path(tmp) / "result.h5"
+    store.write_run(path, {"run_id": "probe"}, snaps, {**tables, "reduced": reduced})
+    t3 = time.perf_counter()
+    size = path.stat().st_size
+print(json.dumps({"read_s": t1 - t0, "reduce_s": t2 - t1, "write_s": t3 - t2, "h5_bytes": size,
+                  "contacts": sum(len(s["contacts"]) for s in snaps),
+                  "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+"""
+
+
+def _host_probe(run_dir: Path, copies: int) -> dict:
+    """What the host's finalization of a run with ``copies`` snapshots (the run's own, repeated) costs, in a fresh
+    process: seconds to parse the exports, reduce them and write result.h5, its size, the process's peak RSS."""
+    import json
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", _HOST_PROBE, str(run_dir), str(copies)],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parent.parent,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+#: Compaction settings of ``scaling`` beyond the defaults, by N: what makes the largest packings affordable on
+#: 2 cores.  The walls still reach the confining stress to 1 %; the grains are let rest at an unbalanced-force
+#: ratio of 0.05, not 0.01 (at 10,000 disks, s = 0.8, the stresses were within 1 % after half the steps of a
+#: compaction to 0.01; the second half lets the kinetic energy decay, and the contacts grow from 88 % to all).
+SCALING_COMPACTION: dict[int, dict] = {30000: {"unbalanced_force": 0.05}, 70000: {"unbalanced_force": 0.05}}
+
+
+def scaling_config(n: int, s: float) -> dict:
+    """The raw config of ``scaling`` at N = ``n``, size span ``s`` (seed 1; the packing is shared by its runs)."""
+    strain = SCALING_STRAIN[n]
+    return {
+        **BASE,
+        "sample": {**BASE["sample"], "n_particles": n, "size_span": s, "seed": 1},
+        "loading": {"axial_strain": strain, "export_interval": min(0.01, strain / 2), "steady_state_start": strain / 2},
+        "compaction": {"max_steps": 50_000_000, **SCALING_COMPACTION.get(n, {})},
+        "sweep": {"grid": {"s": [s]}},
+    }
+
+
+def _scaling_run(raw: dict, folder: Path, threads: int) -> dict:
+    """One shear run of ``scaling`` with ``engine.threads`` = ``threads``: speed, memory, sizes, export costs."""
+    import json
+
+    cfg = config.from_dict({**raw, "engine": {"threads": threads}})
+    build = engine.find_build(cfg.engine.build)
+    (spec,) = sweep.expand(cfg)
+    campaign.write_resolved(folder, cfg, [spec], build)
+    reporter = progress.PlainReporter(period_s=1e9)
+    reporter.started(1, 0)
+    t0 = time.perf_counter()
+    clock = _cpu_clock()
+    final = launcher.run_local([spec], folder, 1, reporter, threads=threads)[spec.run_id]
+    wall = time.perf_counter() - t0
+    foreign = foreign_cores(clock)
+    run_dir = folder / spec.run_id
+    n = spec.params["sample"]["n_particles"]
+    row = {
+        "n_particles": n,
+        "s": spec.params["sample"]["size_span"],
+        "threads": threads,
+        "status": final["status"],
+        "foreign_cores": foreign,
+    }
+    if final["status"] != "completed":
+        return {**row, "reason": final.get("reason", "")}
+    info = json.loads((run_dir / "engine.json").read_text())
+    shear_exports = info["exports"].get("shear", {"count": 0, "seconds": 0.0, "contacts": 0})
+    snapshots = sorted((run_dir / "snapshots").glob("snap_*.npz"))
+    t_read = time.perf_counter()
+    parsed = store.read_snapshots(run_dir)
+    parse_s = time.perf_counter() - t_read
+    status = state.read_status(run_dir)
+    prep = info["preparation"]
+    steps, shear_s = info["shear_steps"], info["timings"]["shear_s"]
+    return {
+        **row,
+        "threads_yade": info["threads"],
+        "packing": info["packing"],
+        "run_dir": str(run_dir),
+        "compaction_steps": prep["compaction_steps"],
+        "compaction_s": prep.get("compaction_s"),  # absent from packings made before it was recorded
+        "compaction_threads": prep.get("threads"),
+        "placement_s": prep.get("placement_s"),
+        "axial_strain": spec.params["loading"]["axial_strain"],
+        "shear_steps": steps,
+        "shear_s": shear_s,
+        "steps_per_s": steps / shear_s,
+        "particle_steps_per_s": n * steps / shear_s,
+        "peak_rss_MB": info["peak_rss_bytes"] / 1e6,
+        "snapshot_MB": snapshots[-1].stat().st_size / 1e6,
+        "snapshot_contacts": shear_exports["contacts"] / max(shear_exports["count"], 1),
+        "n_snapshots": len(snapshots),
+        "result_h5_MB": (run_dir / "result.h5").stat().st_size / 1e6,
+        "export_s": info["timings"]["export_s"],
+        "shear_exports": shear_exports["count"],
+        "export_s_per_snapshot": shear_exports["seconds"] / max(shear_exports["count"], 1),
+        "export_contacts_per_s": shear_exports["contacts"] / shear_exports["seconds"],
+        "parse_s": parse_s,
+        "parse_contacts_per_s": sum(len(snap["contacts"]) for snap in parsed) / parse_s,
+        "finalize_s": status["finalize_s"],
+        "engine_total_s": info["timings"]["total_s"],
+        "wall_time_s": wall,
+        # Engine exports + the host's whole finalization (parse, reduce, write result.h5) over the run's wall time.
+        "export_parse_share": (info["timings"]["export_s"] + status["finalize_s"]) / wall,
+    }
+
+
+def scaling(
+    spans_by_n: dict | None = None, threads=(1, 2), repeats: int = 2, title: str = "scaling"
+) -> dict[str, pd.DataFrame]:
+    """Shear-stage speed at N = 1,000 ... 70,000 disks, s = 0.2 and 0.8, engine.threads 1 and 2, alternated
+    (2, 1, 1, 2: the packing is made by the first, with 2 threads, and shared by the rest: engine.threads is
+    not part of the preparation key); per run peak RSS, snapshot and result.h5 sizes, export and parse costs;
+    per (N, s) the collider's and InteractionLoop's share of a step (a separate, timed bare YADE run, each
+    thread count), and the host's finalization of a paper-length run (31 snapshots) measured on the run's own.
+    ``spans_by_n``: N -> size spans (default SCALING_SPANS)."""
+    spans_by_n = spans_by_n or SCALING_SPANS
+    rows, shares, hosts = [], [], []
+    # ABBA: the larger thread count first (it makes the packing faster), then 1, 1, then the larger again.
+    order = [threads[-1], threads[0], threads[0], threads[-1]][: 2 * repeats]
+    for n, spans in spans_by_n.items():
+        for s in spans:
+            raw = scaling_config(n, s)
+            folder = OUT / "scaling" / f"n{n}_s{s}"
+            runs = []
+            for k, t in enumerate(order):
+                row = _scaling_run(raw, folder, t)
+                row["repeat"] = k
+                runs.append(row)
+                print(f"scaling: N={n} s={s} threads={t}: {row.get('steps_per_s', row['status'])}", flush=True)
+            rows += runs
+            done = [r for r in runs if r["status"] == "completed"]
+            if not done:
+                continue
+            one = [r for r in done if r["threads"] == threads[0]] or done
+            run_dir = Path(one[-1]["run_dir"])
+            # A timed bare run of ~6 s (at one thread's measured speed), each thread count.
+            steps = max(150, int(6 * np.mean([r["steps_per_s"] for r in one])))
+            for t in threads:
+                result = _bare_run(run_dir, steps, threads=t, timing=True)
+                share = result["share"]
+                shares.append(
+                    {
+                        "n_particles": n,
+                        "s": s,
+                        "threads": t,
+                        "threads_yade": result["threads"],
+                        "steps": steps,
+                        "steps_per_s_timed": steps / result["seconds"],
+                        "foreign_cores": result["foreign_cores"],
+                        "collider_share": share.get("InsertionSortCollider", 0.0),
+                        "interaction_loop_share": share.get("InteractionLoop", 0.0),
+                        "newton_share": share.get("NewtonIntegrator", 0.0),
+                        "timestepper_share": share.get("GlobalStiffnessTimeStepper", 0.0),
+                        "other_share": 1.0
+                        - sum(
+                            share.get(k, 0.0)
+                            for k in (
+                                "InsertionSortCollider",
+                                "InteractionLoop",
+                                "NewtonIntegrator",
+                                "GlobalStiffnessTimeStepper",
+                            )
+                        ),
+                    }
+                )
+            if n in (10000, max(spans_by_n)):
+                probe = _host_probe(run_dir, PAPER_SNAPSHOTS)
+                host_rss, h5_bytes = probe.pop("peak_rss_bytes"), probe.pop("h5_bytes")
+                ref = one[-1]
+                steps_paper = ref["shear_steps"] / ref["axial_strain"] * PAPER_STRAIN
+                shear_paper_s = steps_paper / ref["steps_per_s"]
+                host_s = probe["read_s"] + probe["reduce_s"] + probe["write_s"]
+                export_paper_s = PAPER_SNAPSHOTS * ref["export_s_per_snapshot"]
+                hosts.append(
+                    {
+                        "n_particles": n,
+                        "s": s,
+                        "snapshots": PAPER_SNAPSHOTS,
+                        **probe,
+                        "host_peak_rss_MB": host_rss / 1e6,
+                        "h5_MB": h5_bytes / 1e6,
+                        "paper_shear_steps": steps_paper,
+                        "paper_shear_h_1thread": shear_paper_s / 3600,
+                        "paper_export_s": export_paper_s,
+                        "paper_host_s": host_s,
+                        "paper_export_parse_share": (export_paper_s + probe["read_s"] + probe["write_s"])
+                        / (shear_paper_s + export_paper_s + host_s),
+                        "paper_export_parse_reduce_share": (export_paper_s + host_s)
+                        / (shear_paper_s + export_paper_s + host_s),
+                    }
+                )
+    table = pd.DataFrame(rows)
+    if "steps_per_s" in table:
+        base = table[table["threads"] == threads[0]].groupby(["n_particles", "s"])["steps_per_s"].mean()
+        key = list(zip(table["n_particles"], table["s"]))
+        table["speedup_over_1_thread"] = table["steps_per_s"] / pd.Series(key).map(base).to_numpy()
+    tables = {title: table.drop(columns=["run_dir"], errors="ignore"), f"{title}_timing": pd.DataFrame(shares)}
+    if hosts:
+        tables[f"{title}_host"] = pd.DataFrame(hosts)
+    return tables
+
+
+def scaling_70k() -> dict[str, pd.DataFrame]:
+    """``scaling`` at 70,000 disks, s = 0.2 (about 1.5 h on 2 cores, most of it the compaction)."""
+    return scaling({70000: (0.2,)}, title="scaling_70k")
 
 
 def jobs() -> dict[str, pd.DataFrame]:
@@ -468,8 +799,11 @@ def jobs() -> dict[str, pd.DataFrame]:
 
 
 BENCHMARKS = {
+    "scaling": scaling,
+    "scaling_70k": scaling_70k,
     "jobs": jobs,
     "overhead": overhead,
+    "overhead_10k": overhead_10k,
     "reload": reload,
     "precision": precision,
     "timestep": timestep,
@@ -481,8 +815,12 @@ BENCHMARKS = {
 }
 
 
+#: Run only when named (too long for ``make bench``).
+OPTIONAL = {"scaling_70k"}
+
+
 def main(argv: list[str]) -> int:
-    names = argv or list(BENCHMARKS)
+    names = argv or [name for name in BENCHMARKS if name not in OPTIONAL]
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         print(f"error: unknown benchmark {unknown[0]!r}; expected one of {', '.join(BENCHMARKS)}", file=sys.stderr)
@@ -497,6 +835,9 @@ def main(argv: list[str]) -> int:
                 "precision": "100 disks, s = 0.5, to 4 % axial strain (mpfr150: 0.4 %)",
                 "reload": "4000 and 10,000 disks, s = 0.5, 0.6 % axial strain on one shared packing",
                 "overhead": "2000 disks, s = 0.5, 1 % axial strain",
+                "overhead_10k": "10,000 disks, s = 0.2, 0.5 % axial strain",
+                "scaling": "1,000-30,000 disks, s = 0.2 and 0.8, 4.5 % (1,000) to 0.3 % (30,000) axial strain",
+                "scaling_70k": "70,000 disks, s = 0.2, 0.2 % axial strain",
                 "jobs": "4 runs of 600 disks, 4 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")

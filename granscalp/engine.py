@@ -104,7 +104,7 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
     command = [build.interpreter, SCRIPT_NAME, "params.json"]
     (run_dir / "run.sh").write_text(
         "#!/bin/sh\n# Reproduces this run by hand (YADE as a module: no console, no server).\n"
-        f'cd "$(dirname "$0")" && OMP_NUM_THREADS=1 exec {shlex.join(command)}\n'
+        f'cd "$(dirname "$0")" && OMP_NUM_THREADS={int(data["engine"].get("threads", 1))} exec {shlex.join(command)}\n'
     )
     (run_dir / "run.sh").chmod(0o755)
     return command

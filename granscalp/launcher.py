@@ -41,7 +41,10 @@ class Job:
 
 
 def start_run(spec: RunSpec, out: Path, threads: int) -> Job | None:
-    """Lock, prepare and start one run with its ``engine.build``; None if another process holds its lock."""
+    """Lock, prepare and start one run with its ``engine.build`` and ``engine.threads`` (the run's own, so a sweep
+    over threads reaches each engine; ``threads`` only where a run names none); None if another process holds
+    its lock."""
+    threads = int(spec.params.get("engine", {}).get("threads", threads))
     run_dir = Path(out) / spec.run_id
     lock = state.run_lock(run_dir)
     if lock is None:
@@ -104,12 +107,19 @@ def conclude(job: Job, code: int) -> dict:
             return _failed(job, "unstable", reason, code, elapsed, guard=diagnostic)
         if code != 0:
             return _failed(job, "failed", f"engine exited with code {code}", code, elapsed)
+        t_finalize = time.perf_counter()
         try:
             summary = campaign.finalize_run(job.run_dir, job.spec, job.build, elapsed)
         except (GranscalpError, OSError, ValueError, KeyError) as exc:
             return _failed(job, "failed", f"post-processing failed: {exc}", code, elapsed)
         return state.write_status(
-            job.run_dir, status="completed", exit_code=0, wall_time_s=elapsed, qp_star=summary["qp_star"]
+            job.run_dir,
+            status="completed",
+            exit_code=0,
+            wall_time_s=elapsed,
+            # The host's share after the engine: parse the exports, reduce them, write result.h5 (s).
+            finalize_s=time.perf_counter() - t_finalize,
+            qp_star=summary["qp_star"],
         )
     finally:
         job.lock.release()

@@ -33,7 +33,8 @@ import math
 from .config import normal_stiffness, uses_6d_law
 from .sweep import params_hash
 
-#: Parameters that only the shear stage reads: sweeping them reuses the packing.
+#: Parameters that only the shear stage reads, or that do not change the physics (``engine.threads``: a
+#: packing compacted with any number of threads serves every thread count): sweeping them reuses the packing.
 SHEAR_ONLY = {
     "material": {"friction"},
     "loading": {
@@ -46,7 +47,7 @@ SHEAR_ONLY = {
         "min_independent_samples",
     },
     "effects": {"energy_tracking", "exports"},
-    "engine": {"history_period", "redetect_contacts"},
+    "engine": {"history_period", "redetect_contacts", "threads"},
 }
 
 

@@ -80,6 +80,7 @@ def test_preparation_key_ignores_shear_parameters_only():
         ("loading", "inertial_number", 1e-2),
         ("loading", "axial_strain", 0.2),
         ("loading", "steady_state_start", 0.1),
+        ("engine", "threads", 2),  # not physics: the thread variants of a run share its packing
     ]:
         changed = {**base, section: {**base[section], name: value}}
         assert scene.preparation_key(changed, "0" * 64) == key, f"{section}.{name} is a shear parameter"

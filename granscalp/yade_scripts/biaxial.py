@@ -24,13 +24,15 @@ and renamed:
 - ``snapshots/snap_NNNN.npz``: contacts, bodies and walls at one instant;
 - ``history.npz``: the dense series of every stage (``HISTORY_COLUMNS``), with the
   count of each periodic task's runs per stage in its meta;
-- ``engine.json``: YADE version and precision, step counts, timings.
+- ``engine.json``: YADE version and precision, OpenMP threads, step counts, timings, what each stage
+  exported (count, seconds, contacts), this process's peak resident memory.
 """
 
 import ctypes
 import json
 import math
 import os
+import resource
 import shutil
 import signal
 import sys
@@ -245,6 +247,7 @@ class Biaxial:
         self.stage_start = 0
         self.history = []
         self.timings = {}
+        self.exports = {}  # stage -> {"count", "seconds", "contacts"} of the snapshots this run exported
         self.t_start = time.time()
         self.elapsed_before = 0.0  # engine seconds spent before the checkpoint this process resumed from
         os.makedirs("snapshots", exist_ok=True)
@@ -697,6 +700,8 @@ class Biaxial:
 
     # ------------------------------------------------------------ exports
     def export_snapshot(self, strain, forces):
+        """Write snapshot ``snapshot_index`` (contacts, bodies, walls); its cost is counted in ``exports``."""
+        t0 = time.time()
         rows = []
         for i in O.interactions:
             if not i.isReal:
@@ -757,6 +762,12 @@ class Biaxial:
             ),
         )
         self.snapshot_index += 1
+        seconds = time.time() - t0
+        done = self.exports.setdefault(self.stage, {"count": 0, "seconds": 0.0, "contacts": 0})
+        done["count"] += 1
+        done["seconds"] += seconds
+        done["contacts"] += len(rows)
+        self.timings["export_s"] = self.timings.get("export_s", 0.0) + seconds
         return name
 
     def raise_failure(self):
@@ -819,6 +830,7 @@ class Biaxial:
         "target_checks",
         "target_met",
         "timings",
+        "exports",
         "prep_info",
         "packing_source",
         "last_wall_forces",
@@ -914,6 +926,10 @@ class Biaxial:
             raise RuntimeError("compaction stopped before converging")
         self.prep_info["compaction_steps"] = O.iter - self.stage_start
         self.timings["compaction_s"] = time.time() - t0
+        # The packing's own record (a run reusing it reads it): what making it cost, with how many threads.
+        self.prep_info["compaction_s"] = self.timings["compaction_s"]
+        self.prep_info["placement_s"] = self.timings.get("placement_s", 0.0)
+        self.prep_info["threads"] = O.numThreads
 
     def prepare(self):
         """The compacted packing: loaded when a run of equal preparation made it, else made and saved.
@@ -1023,8 +1039,11 @@ class Biaxial:
                 "dt_cap": self.dt_cap,
                 "dt_final": O.dt,
                 "timings": self.timings,
-                "threads": O.numThreads,
+                "threads": O.numThreads,  # as OpenMP gave them to YADE (OMP_NUM_THREADS = engine.threads)
                 "n_snapshots": self.snapshot_index,
+                "exports": self.exports,
+                # Peak resident set size of this process (Linux: ru_maxrss in KiB), over every stage it ran.
+                "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
                 "task_runs": self.task_runs,
                 "target": {
                     "target_ci": self.target_ci,

@@ -1,0 +1,94 @@
+"""What a run records of its own cost (real engine, tiny scene): the OpenMP threads YADE ran with, the peak
+memory of the engine process, what each stage exported (count, seconds, contacts) and the host's finalization.
+
+One sweep over ``engine.threads`` (1 and 2): the thread count reaches each engine, and both runs share one
+packing (the threads are not part of the preparation key).  No time is asserted, only that it was recorded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from granscalp import store
+
+from .conftest import SHORT, sweep_summary
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def thread_sweep(tmp_path_factory, yade_available):
+    out = tmp_path_factory.mktemp("record") / "c"
+    table = sweep_summary(
+        out,
+        *SHORT,
+        "--set",
+        "sample.n_particles=200",
+        "--set",
+        "sweep.grid={s: [0.5], engine.threads: [1, 2]}",
+        "--jobs",
+        "1",
+    )
+    assert (table["status"] == "completed").all(), table
+    runs = {}
+    for run_dir in sorted(p.parent for p in out.glob("*/result.h5")):
+        params = json.loads((run_dir / "params.json").read_text())
+        runs[params["engine"]["threads"]] = run_dir
+    assert sorted(runs) == [1, 2]
+    return runs
+
+
+def _info(run_dir):
+    return json.loads((run_dir / "engine.json").read_text())
+
+
+def test_the_configured_threads_reach_the_engine_and_share_one_packing(thread_sweep):
+    infos = {threads: _info(run_dir) for threads, run_dir in thread_sweep.items()}
+    assert {threads: info["threads"] for threads, info in infos.items()} == {1: 1, 2: 2}
+    assert len({info["packing_key"] for info in infos.values()}) == 1
+    assert sorted(info["packing"] for info in infos.values()) == ["made", "reused"]
+    # The packing's record says how it was made (threads, seconds), for the run that made it and the one reusing it.
+    made = next(info for info in infos.values() if info["packing"] == "made")
+    for info in infos.values():
+        assert info["preparation"]["threads"] == made["threads"]
+        assert info["preparation"]["compaction_s"] > 0
+    for threads, run_dir in thread_sweep.items():
+        assert f"OMP_NUM_THREADS={threads} " in (run_dir / "run.sh").read_text()
+
+
+def test_peak_memory_of_the_engine_is_recorded_and_plausible(thread_sweep):
+    physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    for run_dir in thread_sweep.values():
+        info = _info(run_dir)
+        snap = store.read_snapshot(run_dir / "snapshots" / "snap_0000.npz")
+        arrays = snap["contacts"].memory_usage(index=False).sum() + snap["bodies"].memory_usage(index=False).sum()
+        # An interpreter with numpy and YADE loaded holds tens of MB, far more than this scene's tables.
+        assert info["peak_rss_bytes"] > max(arrays, 20e6), info["peak_rss_bytes"]
+        assert info["peak_rss_bytes"] < physical
+
+
+def test_each_stage_records_what_it_exported(thread_sweep):
+    """Per stage: as many exports as snapshots of that stage, their contacts, their seconds (the compacted
+    snapshot is exported by the run that made the packing; a run reusing it copies it)."""
+    for run_dir in thread_sweep.values():
+        info = _info(run_dir)
+        path = run_dir / "result.h5"
+        stages = {}
+        for key, _strain, stage in store.snapshot_strains(path):
+            counted = stages.setdefault(stage, {"count": 0, "contacts": 0})
+            counted["count"] += 1
+            counted["contacts"] += len(store.read_snapshot_h5(path, key)["contacts"])
+        if info["packing"] == "reused":
+            assert stages.pop("compaction")["count"] == 1
+        exports = info["exports"]
+        assert set(exports) == set(stages)
+        assert sum(e["count"] for e in exports.values()) == info["n_snapshots"] - (info["packing"] == "reused")
+        for stage, counted in stages.items():
+            assert exports[stage]["count"] == counted["count"], stage
+            assert exports[stage]["contacts"] == counted["contacts"], stage
+            assert exports[stage]["seconds"] > 0
+        assert info["timings"]["export_s"] == pytest.approx(sum(e["seconds"] for e in exports.values()))
+        assert json.loads((run_dir / "status.json").read_text())["finalize_s"] > 0
