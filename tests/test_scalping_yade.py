@@ -116,3 +116,15 @@ def test_welch_interval_of_a_difference_against_scipy():
     assert half == pytest.approx((high - low) / 2, rel=1e-9)
     assert "no significant change" in compare.sentence("x", 0.004, 0.010, True)
     assert "significant decrease" in compare.sentence("x", -0.02, 0.010, True)
+
+
+def test_one_seed_points_use_their_own_errors_and_say_so():
+    # One seed each: se = ci95 / z_{0.975} per point, normal quantile for the difference.
+    proto = pd.Series({"qp_star": 0.30, "qp_star_ci95": stats.norm.ppf(0.975) * 0.003, "n_replicates": 1})
+    variant = pd.Series({"qp_star": 0.31, "qp_star_ci95": stats.norm.ppf(0.975) * 0.004, "n_replicates": 1})
+    diff, half = compare.difference(proto, variant, "qp_star")
+    assert diff == pytest.approx(0.01)
+    assert half == pytest.approx(stats.norm.ppf(0.975) * 0.005, rel=1e-6)
+    text = compare.sentence("scalping at 50 mm", diff, half, seeds_measured=False)
+    assert text.startswith("scalping at 50 mm changes (q/p)* by +0.010 +- 0.010 (95 %): ")
+    assert text.endswith("(one seed: the interval holds no seed-to-seed scatter)")
