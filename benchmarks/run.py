@@ -430,8 +430,9 @@ def _bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False)
     return {**json.loads(done.stdout.strip().splitlines()[-1]), "foreign_cores": foreign_cores(clock)}
 
 
-def _bare(run_dir: Path, steps: int) -> float:
-    """Steps/s of a bare YADE shear (one thread, timer off) on the packing of ``run_dir``."""
+def _bare(run_dir: Path, steps: int) -> tuple[float, float]:
+    """Steps/s of a bare YADE shear (one thread, timer off) on the packing of ``run_dir``, and the foreign
+    cores meanwhile."""
     result = _bare_run(run_dir, steps)
     return result["steps"] / result["seconds"], result["foreign_cores"]
 
@@ -608,7 +609,7 @@ def _scaling_run(raw: dict, folder: Path, threads: int) -> dict:
     reporter.started(1, 0)
     t0 = time.perf_counter()
     clock = _cpu_clock()
-    final = launcher.run_local([spec], folder, 1, reporter, threads=threads)[spec.run_id]
+    final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
     wall = time.perf_counter() - t0
     foreign = foreign_cores(clock)
     run_dir = folder / spec.run_id

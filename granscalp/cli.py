@@ -227,7 +227,6 @@ def _run_locally(cfg: config.Config, folder: Path, specs: list, total: int, jobs
             jobs or cfg.execution.jobs,
             reporter,
             timeout_s=cfg.execution.timeout_s,
-            threads=cfg.engine.threads,
         )
     except KeyboardInterrupt:
         reporter.close()
@@ -431,7 +430,6 @@ def run_one_cmd(folder: str, run_id: str) -> None:
         spec,
         Path(folder),
         doc["execution"]["timeout_s"],
-        threads=spec.params["engine"]["threads"],
         stop_at=float(stop_at) if stop_at and stop_at.isdigit() else None,
     )
     click.echo(f"{run_id}: {final['status']} {final.get('reason', '')}")

@@ -40,11 +40,10 @@ class Job:
     t0: float = field(default_factory=time.time)
 
 
-def start_run(spec: RunSpec, out: Path, threads: int) -> Job | None:
-    """Lock, prepare and start one run with its ``engine.build`` and ``engine.threads`` (the run's own, so a sweep
-    over threads reaches each engine; ``threads`` only where a run names none); None if another process holds
-    its lock."""
-    threads = int(spec.params.get("engine", {}).get("threads", threads))
+def start_run(spec: RunSpec, out: Path) -> Job | None:
+    """Lock, prepare and start one run with its own ``engine.build`` and ``engine.threads`` (so a sweep over
+    either reaches each engine); None if another process holds its lock."""
+    threads = int(spec.params["engine"]["threads"])
     run_dir = Path(out) / spec.run_id
     lock = state.run_lock(run_dir)
     if lock is None:
@@ -140,7 +139,6 @@ def run_local(
     jobs: int,
     reporter: Reporter,
     timeout_s: float | None = None,
-    threads: int = 1,
     poll_s: float = 0.5,
 ) -> dict[str, dict]:
     """Run ``specs`` (already planned), ``jobs`` at a time; return their final states."""
@@ -151,7 +149,7 @@ def run_local(
         while queue or active:
             while queue and len(active) < jobs:
                 spec = queue.popleft()
-                job = start_run(spec, out, threads)
+                job = start_run(spec, out)
                 if job is None:
                     final[spec.run_id] = {"status": "running", "reason": "another process holds this run"}
                     reporter.run_done(spec.run_id, final[spec.run_id])
@@ -176,7 +174,7 @@ def run_local(
     return final
 
 
-def run_one(spec: RunSpec, out: Path, timeout_s: float | None, threads: int = 1, stop_at: float | None = None) -> dict:
+def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | None = None) -> dict:
     """Run a single run to its end in this process (a Slurm task); return its final state.
 
     SIGUSR1, or the clock reaching ``stop_at`` (s since the epoch: the task's own deadline), makes the
@@ -184,7 +182,7 @@ def run_one(spec: RunSpec, out: Path, timeout_s: float | None, threads: int = 1,
     """
     if state.effective_state(Path(out) / spec.run_id) == "completed":
         return state.read_status(Path(out) / spec.run_id)
-    job = start_run(spec, out, threads)
+    job = start_run(spec, out)
     if job is None:
         return {"status": "running", "reason": "another process holds this run"}
     # A scheduler's warning before the time limit: the engine checkpoints and stops (resumable).
