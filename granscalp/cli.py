@@ -553,13 +553,10 @@ def compare_cmd(folder: str, fmt: str) -> None:
     from . import plots
 
     out = Path(folder)
-    table = compare.build(out)
+    table, gradings = compare.build(out)
     paths = compare.write(out, table)
-    curves = compare.curves_of(out, table)
-    for material, entries in curves.items():
-        name = table.loc[table["material"] == material, "curve"].iloc[0]
-        unique = (table.drop_duplicates("material")["curve"] == name).sum() == 1
-        paths += plots.compare_gradings(out / "compare", name if unique else f"{name}_{material}", entries)
+    for name, entries in gradings.items():
+        paths += plots.compare_gradings(out / "compare", name, entries)
     paths += plots.compare_strength(out / "compare", table)
     if fmt == "table":
         for text in table["sentence"]:

@@ -17,7 +17,6 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from scipy import stats
 
@@ -79,8 +78,10 @@ def sentence(label: str, diff: float, half: float, seeds_measured: bool) -> str:
     return text if seeds_measured else text + " (one seed: the interval holds no seed-to-seed scatter)"
 
 
-def build(out: Path) -> pd.DataFrame:
-    """The comparison table of the finished campaign in ``out``: one row per variant."""
+def build(out: Path) -> tuple[pd.DataFrame, dict[str, list[tuple[str, dict]]]]:
+    """The comparison of the finished campaign in ``out``: its table (one row per variant) and, for the
+    figures, figure name -> (label, sample parameters) of each material's prototype and variants (named by
+    the curve, with the material's key where two materials share a curve)."""
     out = Path(out)
     doc = campaign.read_resolved(out)
     table = points.build(out)
@@ -91,7 +92,7 @@ def build(out: Path) -> pd.DataFrame:
         materials[key] = material_key(run["params"])
     if table.empty:
         raise CampaignError(f"compare: expected completed runs in {out}, got none")
-    rows = []
+    rows, entries = [], {}
     for material, group in table.groupby(table["point"].map(materials), sort=False):
         protos = [i for i in group.index if grading.is_prototype(samples[str(group.loc[i, "point"])])]
         if len(protos) != 1:
@@ -101,12 +102,14 @@ def build(out: Path) -> pd.DataFrame:
             )
         proto = group.loc[protos[0]]
         proto_sample = samples[proto["point"]]
+        entries[material] = [("prototype", proto_sample)]
         for i in group.index:
             if i == protos[0]:
                 continue
             variant = group.loc[i]
             sample = samples[variant["point"]]
             label = grading.variant_label(sample)
+            entries[material].append((label, sample))
             row = {
                 "material": material,
                 "curve": proto["curve"],
@@ -135,7 +138,13 @@ def build(out: Path) -> pd.DataFrame:
             f"compare: expected completed variants (scalped, replaced, scaled or in a device) beside a prototype "
             f"in {out}, got {len(table)} points and no variant"
         )
-    return pd.DataFrame(rows)
+    compared = {material: group for material, group in entries.items() if len(group) > 1}
+    names = [grading.curve_name(group[0][1]) for group in compared.values()]
+    gradings = {
+        (name if names.count(name) == 1 else f"{name}_{material}"): group
+        for name, (material, group) in zip(names, compared.items())
+    }
+    return pd.DataFrame(rows), gradings
 
 
 def write(out: Path, table: pd.DataFrame) -> list[Path]:
@@ -147,21 +156,3 @@ def write(out: Path, table: pd.DataFrame) -> list[Path]:
     records = json.loads(table.to_json(orient="records"))
     write_atomic(json_path, json.dumps(records, indent=1) + "\n")
     return [csv_path, json_path]
-
-
-def curves_of(out: Path, table: pd.DataFrame) -> dict[str, list[tuple[str, dict]]]:
-    """Material -> (label, sample parameters) of its prototype and each variant, for the figures."""
-    doc = campaign.read_resolved(Path(out))
-    samples = {point_key(run["params"]): run["params"]["sample"] for run in doc["runs"]}
-    curves: dict[str, list[tuple[str, dict]]] = {}
-    for material, group in table.groupby("material", sort=False):
-        first = group.iloc[0]
-        entries = [("prototype", samples[first["prototype_point"]])]
-        entries += [(row["variant"], samples[row["variant_point"]]) for _, row in group.iterrows()]
-        curves[str(material)] = entries
-    return curves
-
-
-def passing_percent(sample: dict, sizes_m: np.ndarray) -> np.ndarray:
-    """Percent passing by mass of a run's grading at ``sizes_m`` (the simulated grains)."""
-    return 100.0 * grading.curve_for(sample).h(sizes_m)

@@ -155,8 +155,6 @@ def read_curve(path: str | Path) -> MeasuredCurve:
             f"{path} row {lines[-2][0]}: expected 100 % at the largest size only (start the curve's top at the "
             f"first 100 %), got 100 already at {sizes[-2]:g} {unit}"
         )
-    if passing[0] == 100.0 or len(set(passing)) < 2:
-        raise ConfigError(f"{path}: expected passing to rise across the sieves, got {passing}")
     return MeasuredCurve(np.array(sizes) * UNITS[unit], passing, name=path.stem)
 
 
@@ -251,16 +249,12 @@ def base_curve(sample: dict) -> GradingCurve:
 
 def curve_for(sample: dict) -> GradingCurve:
     """The grading a run samples: its base curve with the run's modifications (the one definition)."""
-    modified = ModifiedCurve(
-        base_curve(sample),
-        sample.get("scalp_above"),
-        sample.get("scalp_below"),
-        sample.get("replace_from"),
-        float(sample.get("scale_factor") or 1.0),
-    )
-    unchanged = (modified.scalp_above, modified.scalp_below, modified.replace_from) == (None, None, None)
-    unchanged = unchanged and modified.scale_factor == 1.0
-    return modified.base if unchanged else modified
+    base = base_curve(sample)
+    cuts = (sample.get("scalp_above"), sample.get("scalp_below"), sample.get("replace_from"))
+    scale = float(sample.get("scale_factor") or 1.0)
+    if cuts == (None, None, None) and scale == 1.0:
+        return base
+    return ModifiedCurve(base, *cuts, scale)
 
 
 #: Solid fraction of a compacted packing (0.83-0.86 measured in the demo): a box's disk count, and the
@@ -290,9 +284,9 @@ def disk_count(sample: dict, curve: GradingCurve | None = None) -> int:
     return curve.derived_count(sample["n_classes"], sample["min_class_count"])
 
 
-def problem(sample: dict) -> str | None:
+def problem(sample: dict, curve: GradingCurve | None = None) -> str | None:
     """Why a run's grading or box cannot be made (one line naming the key), or None."""
-    curve = curve_for(sample)
+    curve = curve or curve_for(sample)
     if isinstance(curve, ModifiedCurve) and (reason := curve.problem()):
         return reason
     width = box_width(sample, curve)
@@ -329,22 +323,19 @@ def fit_beta(curve: GradingCurve, n_points: int = 400) -> dict:
     Returns s, a, b, d_max (m), d_min (m), and the rms and max of the residual (fraction passing).
     """
     lo, hi = curve.d_min, curve.d_max
-    x0 = [0.5 * (hi - lo) / (hi + lo) + 0.25, 0.0, 0.0, math.log(hi)]
+    s0 = (hi - lo) / (hi + lo)
+    # Start from the curve's own span and top, a = b = 1 (s as its logit, a, b, d_max as logs).
+    x0 = [math.log(max(s0, 1e-3) / max(1.0 - s0, 1e-3)), 0.0, 0.0, math.log(hi)]
 
     def beta(x) -> BetaCurve:
         s = 1.0 / (1.0 + math.exp(-x[0]))  # s in (0, 1)
         return BetaCurve(s, math.exp(x[1]), math.exp(x[2]), math.exp(x[3]))
 
-    def sizes(fit: BetaCurve) -> np.ndarray:
-        return np.linspace(min(lo, fit.d_min), max(hi, fit.d_max), n_points)
-
     def residual(x) -> np.ndarray:
         fit = beta(x)
-        d = sizes(fit)
+        d = np.linspace(min(lo, fit.d_min), max(hi, fit.d_max), n_points)
         return fit.h(d) - curve.h(d)
 
-    s0 = (hi - lo) / (hi + lo)
-    x0[0] = math.log(max(s0, 1e-3) / max(1.0 - s0, 1e-3))
     best = optimize.least_squares(residual, x0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=20000)
     fit = beta(best.x)
     r = residual(best.x)
@@ -377,6 +368,11 @@ def variant_label(sample: dict) -> str:
     if sample.get("device_width") is not None:
         parts.append(f"in a {sample['device_width']:g} m device")
     return ", ".join(parts) or "prototype"
+
+
+def curve_name(sample: dict) -> str:
+    """The name tables and figures give a run's base curve: the sieve CSV's stem, or "beta"."""
+    return sample["grading"]["name"] if sample.get("grading") is not None else "beta"
 
 
 def is_prototype(sample: dict) -> bool:

@@ -26,15 +26,13 @@ def refusal(params: dict, guards: dict) -> str | None:
             f"the walls cannot hold the confining stress and the contact stress is no longer the boundary "
             f"stress; at most {guards['max_inertial_number']:g} (guards.max_inertial_number)"
         )
-    if reason := grading.problem(params["sample"]):
+    sample = params["sample"]
+    curve = grading.curve_for(sample)
+    if reason := grading.problem(sample, curve):
         return reason
-    count = grading.disk_count(params["sample"])
+    count = grading.disk_count(sample, curve)
     if count < guards["min_particles"]:
-        key = (
-            "sample.n_particles"
-            if grading.box_width(params["sample"], grading.curve_for(params["sample"])) is None
-            else "sample.device_width"
-        )
+        key = "sample.n_particles" if grading.box_width(sample, curve) is None else "sample.device_width"
         return (
             f"{key}: {count} disks are no representative volume (q/p would be one force chain); "
             f"at least {guards['min_particles']} (guards.min_particles)"

@@ -44,10 +44,9 @@ def _by_b(table: pd.DataFrame):
 
 def curve_label(sample: dict) -> str:
     """A legend's name of a run's grading: (s, b) of the beta curve, or the measured curve and its variant."""
-    if sample.get("grading") is None:
+    text = grading.curve_name(sample)
+    if text == "beta":
         text = f"s = {sample['size_span']:g}, b = {sample['shape_b']:g}"
-    else:
-        text = sample["grading"]["name"]
     variant = grading.variant_label(sample)
     return text if variant == "prototype" else f"{text}, {variant}"
 
@@ -304,9 +303,8 @@ def compare_gradings(folder: Path, name: str, entries: list[tuple[str, dict]]) -
     ax.set_ylabel("percent passing by mass (%)")
     ax.set_ylim(0, 100)
     ax.grid(True, which="both", alpha=0.3)
-    ax.set_title(
-        f"Gradings of {entries[0][1]['grading']['name'] if entries[0][1].get('grading') else 'the beta curve'}"
-    )
+    name_ = grading.curve_name(entries[0][1])
+    ax.set_title(f"Gradings of {'the beta curve' if name_ == 'beta' else name_}")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return _save(fig, folder, f"gradings_{name}")
 

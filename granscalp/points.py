@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from . import campaign, summary
+from . import campaign, grading, summary
 from .state import write_atomic
 from .sweep import label_value, point_key
 from .yade_scripts import steady
@@ -83,7 +83,7 @@ def build(out: Path) -> pd.DataFrame:
             "s": sample["size_span"],
             "a": sample["shape_a"],
             "b": sample["shape_b"],
-            "curve": label_value(sample.get("grading")) or "beta",
+            "curve": grading.curve_name(sample),
             **swept,
         }
     done = runs[(runs["status"] == "completed") & runs["run_id"].isin(keys)]

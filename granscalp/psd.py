@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
+from scipy import special
 
 
 class GradingCurve:
@@ -74,12 +74,6 @@ class GradingCurve:
         fractions = self.class_number_fractions(n_classes)
         resolved = fractions[self.class_area_shares(n_classes) >= 1e-3]
         return int(math.ceil(min_class_count / resolved.min()))
-
-    def d_passing(self, fraction: float) -> float:
-        """The diameter (m) finer than which ``fraction`` of the area lies (D10 is ``d_passing(0.1)``)."""
-        if self.d_max == self.d_min:
-            return self.d_max
-        return float(optimize.brentq(lambda d: float(self.h(d)) - fraction, self.d_min, self.d_max, xtol=1e-12))
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import campaign, state, store, sweep
+from . import campaign, grading, state, store, sweep
 
 COLUMNS = [
     "run_id",
@@ -85,7 +85,7 @@ def _row(run_dir: Path, params: dict, swept: dict, stale: bool) -> dict:
         "s": sample["size_span"],
         "a": sample["shape_a"],
         "b": sample["shape_b"],
-        "curve": sweep.label_value(sample.get("grading")) or "beta",
+        "curve": grading.curve_name(sample),
         "n_particles": sample["n_particles"],
         "seed": sample["seed"],
         "status": "stale" if stale else state.effective_state(run_dir),
