@@ -397,15 +397,29 @@ def reload(sizes=(4000, 10000)) -> dict[str, pd.DataFrame]:
             "compaction": {"max_steps": 5_000_000},
             "sweep": {"grid": {"s": [0.5]}},
         }
-        for repeat in range(2):
-            for redetect in (False, True):
-                variant = {**raw, "engine": {"redetect_contacts": redetect}}
-                (row,) = run_sequentially(variant, OUT / "reload" / f"n{n}")
-                rows.append({"n_particles": n, "redetect_contacts": redetect, "repeat": repeat, **row})
+        rows += _reload_rows(raw, OUT / "reload" / f"n{n}")
+    return {"reload_contacts": _reload_table(rows)}
+
+
+def _reload_rows(raw: dict, folder: Path) -> list[dict]:
+    """``raw`` run in ``folder`` with the loaded contacts kept, then detected afresh, twice (one thread)."""
+    rows = []
+    for repeat in range(2):
+        for redetect in (False, True):
+            variant = {**raw, "engine": {**raw.get("engine", {}), "redetect_contacts": redetect}}
+            (row,) = run_sequentially(variant, folder)
+            n = raw["sample"]["n_particles"]
+            rows.append({"n_particles": n, "redetect_contacts": redetect, "repeat": repeat, **row})
+            print(f"reload: N={n} redetect={redetect}: {row.get('shear_steps_per_s', row['status'])}", flush=True)
+    return rows
+
+
+def _reload_table(rows: list[dict]) -> pd.DataFrame:
+    """The reload rows with each run's speed over the mean of its size's runs on loaded contacts."""
     table = pd.DataFrame(rows)
     base = table[~table["redetect_contacts"]].groupby("n_particles")["shear_steps_per_s"].mean()
     table["speedup"] = table["shear_steps_per_s"] / table["n_particles"].map(base)
-    return {"reload_contacts": table}
+    return table
 
 
 def _bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) -> dict:
@@ -762,8 +776,12 @@ def scaling(
 
 
 def scaling_70k() -> dict[str, pd.DataFrame]:
-    """``scaling`` at 70,000 disks, s = 0.2 (about 1.5 h on 2 cores, most of it the compaction)."""
-    return scaling({70000: (0.2,)}, title="scaling_70k")
+    """``scaling`` at 70,000 disks, s = 0.2, then ``reload`` on its packing (about 1.7 h on 2 cores, most of it
+    the compaction)."""
+    tables = scaling({70000: (0.2,)}, title="scaling_70k")
+    n, s = 70000, 0.2
+    tables["reload_70k"] = _reload_table(_reload_rows(scaling_config(n, s), OUT / "scaling" / f"n{n}_s{s}"))
+    return tables
 
 
 def jobs() -> dict[str, pd.DataFrame]:
@@ -838,7 +856,7 @@ def main(argv: list[str]) -> int:
                 "overhead": "2000 disks, s = 0.5, 1 % axial strain",
                 "overhead_10k": "10,000 disks, s = 0.2, 0.5 % axial strain",
                 "scaling": "1,000-30,000 disks, s = 0.2 and 0.8, 4.5 % (1,000) to 0.3 % (30,000) axial strain",
-                "scaling_70k": "70,000 disks, s = 0.2, 0.2 % axial strain",
+                "scaling_70k": "70,000 disks, s = 0.2, 0.2 % axial strain; reload on its packing",
                 "jobs": "4 runs of 600 disks, 4 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
