@@ -5,9 +5,10 @@ grouped by material: every parameter but the grading's modifications, the box an
 group the prototype is the point with no modification and no device (``grading.is_prototype``); every other
 point is a variant.  The difference of the variant's mean from the prototype's has the Welch interval
 
-    t_{0.975, nu} sqrt(se_p^2 + se_v^2),   se = ci95 / t_{0.975, n-1}  (1.96 for one seed),
+    t_{0.975, nu} sqrt(se_p^2 + se_v^2),   se = ci95 / t_{0.975, n-1}  (``steady.Z95`` for one seed),
 
-with nu from Welch-Satterthwaite (n - 1 per point; a point of one seed counts as known, nu = inf).
+with nu from Welch-Satterthwaite (n - 1 per point; a point of one seed counts as known: nu = inf, and the
+critical value is ``steady.Z95``, the one that made its interval).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from . import campaign, grading, points
 from .errors import CampaignError
 from .state import write_atomic
 from .sweep import params_hash, point_key
+from .yade_scripts import steady
 
 #: Keys of ``sample`` a variant may change from its prototype (the rest defines the material).
 VARIANT_KEYS = (
@@ -49,7 +51,7 @@ def material_key(params: dict) -> str:
 
 
 def _standard_error(ci95: float, n: int) -> float:
-    return ci95 / (stats.t.ppf(0.975, n - 1) if n >= 2 else 1.959963984540054)
+    return ci95 / (stats.t.ppf(0.975, n - 1) if n >= 2 else steady.Z95)
 
 
 def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[float, float]:
@@ -61,7 +63,7 @@ def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[flo
         (se**2) ** 2 / (n - 1) for se, n in ((se_p, proto["n_replicates"]), (se_v, variant["n_replicates"])) if n >= 2
     ]
     nu = var**2 / sum(parts) if parts and var > 0 else math.inf
-    crit = stats.t.ppf(0.975, nu) if math.isfinite(nu) else stats.norm.ppf(0.975)
+    crit = stats.t.ppf(0.975, nu) if math.isfinite(nu) else steady.Z95
     return float(variant[quantity] - proto[quantity]), float(crit * math.sqrt(var))
 
 
