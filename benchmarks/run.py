@@ -542,9 +542,8 @@ def overhead_alternated(n: int, span: float, strain: float) -> pd.DataFrame:
 
 #: Shear strain of each size in ``scaling``: >= 10 s of one-thread shear at N <= 10,000, >= 30 s above.
 SCALING_STRAIN = {1000: 0.045, 10000: 0.004, 30000: 0.003, 70000: 0.002}
-#: Size spans of each size in ``scaling``: s = 0.8 at 30,000 is left out (its compaction takes ~2x the steps of
-#: s = 0.2), and 70,000 is a benchmark of its own (``scaling_70k``: its compaction alone takes about an hour on
-#: 2 cores).
+#: Size spans of each size in ``scaling``: s = 0.8 at 30,000 and 70,000 disks are benchmarks of their own
+#: (``scaling_30k_s08``, ``scaling_70k``; their compactions alone take 40-50 minutes on 2 cores).
 SCALING_SPANS = {1000: (0.2, 0.8), 10000: (0.2, 0.8), 30000: (0.2,)}
 #: The paper's shear (configs/paper.yaml): 30 % axial strain, a snapshot every 1 % (and the compacted one).
 PAPER_STRAIN, PAPER_SNAPSHOTS = 0.3, 31
@@ -784,6 +783,12 @@ def scaling_70k() -> dict[str, pd.DataFrame]:
     return tables
 
 
+def scaling_30k_s08() -> dict[str, pd.DataFrame]:
+    """``scaling`` at 30,000 disks, s = 0.8 (about 50 min on 2 cores: its compaction takes ~2x the steps of
+    s = 0.2)."""
+    return scaling({30000: (0.8,)}, title="scaling_30k_s08")
+
+
 def jobs() -> dict[str, pd.DataFrame]:
     """Wall time of one 4-run campaign (600 disks, 4 % shear, four packings) with --jobs 1 and --jobs 2, twice."""
     from click.testing import CliRunner
@@ -820,6 +825,7 @@ def jobs() -> dict[str, pd.DataFrame]:
 BENCHMARKS = {
     "scaling": scaling,
     "scaling_70k": scaling_70k,
+    "scaling_30k_s08": scaling_30k_s08,
     "jobs": jobs,
     "overhead": overhead,
     "overhead_10k": overhead_10k,
@@ -835,7 +841,7 @@ BENCHMARKS = {
 
 
 #: Run only when named (too long for ``make bench``).
-OPTIONAL = {"scaling_70k"}
+OPTIONAL = {"scaling_70k", "scaling_30k_s08"}
 
 
 def main(argv: list[str]) -> int:
@@ -857,6 +863,7 @@ def main(argv: list[str]) -> int:
                 "overhead_10k": "10,000 disks, s = 0.2, 0.5 % axial strain",
                 "scaling": "1,000-30,000 disks, s = 0.2 and 0.8, 4.5 % (1,000) to 0.3 % (30,000) axial strain",
                 "scaling_70k": "70,000 disks, s = 0.2, 0.2 % axial strain; reload on its packing",
+                "scaling_30k_s08": "30,000 disks, s = 0.8, 0.3 % axial strain",
                 "jobs": "4 runs of 600 disks, 4 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")
