@@ -46,11 +46,11 @@ slurm:                       # granscalp sweep configs/paper.yaml --backend slur
   signal_seconds: 300        # warning before the limit: checkpoint, requeue
   max_requeues: 20
   # Measured (BENCHMARKS.md, "Scaling"): engine peak RSS 0.27 GB at 1,000 disks, 0.36 GB at 10,000, 0.61 GB at
-  # 30,000 (a run making its packing), ~1.1 GB extrapolated to 70,000; result.h5 of 31 snapshots parsed and
-  # written by the host after the engine exits: 0.44 GB at 30,000, ~0.95 GB at 70,000.  3G is ~2.5x the largest.
+  # 30,000, 1.08 GB at 70,000 (a run making its packing; 0.79 GB reusing it); result.h5 of 31 snapshots parsed
+  # and written by the host after the engine exits: 0.44 GB at 30,000, 0.95 GB at 70,000.  3G is 2.8x the largest.
   mem: 3G
   # One core per run, as engine.threads (default 1): the cheapest in core-hours.  2 threads ran the shear 1.3x
-  # faster at 10,000 disks and 1.7x at 30,000; to use them set engine.threads: 2 AND cpus_per_task: 2 (a thread
-  # without a core of its own made the run ~10x slower here).
+  # faster at 10,000 disks, 1.7x at 30,000, 1.4x at 70,000; to use them set engine.threads: 2 AND
+  # cpus_per_task: 2 (a thread without a core of its own made the run ~10x slower here).
   cpus_per_task: 1
   max_concurrent: 25
