@@ -542,8 +542,9 @@ def overhead_alternated(n: int, span: float, strain: float) -> pd.DataFrame:
 
 #: Shear strain of each size in ``scaling``: >= 10 s of one-thread shear at N <= 10,000, >= 30 s above.
 SCALING_STRAIN = {1000: 0.045, 10000: 0.004, 30000: 0.003, 70000: 0.002}
-#: Size spans of each size in ``scaling``: s = 0.8 at 30,000 and 70,000 disks are benchmarks of their own
-#: (``scaling_30k_s08``, ``scaling_70k``; their compactions alone take 40-50 minutes on 2 cores).
+#: Size spans of each size in ``scaling``.  30,000 disks at s = 0.8 and 70,000 at s = 0.2 are benchmarks of their
+#: own (``scaling_30k_s08``, about 50 minutes; ``scaling_70k``, measured 100 minutes, 80 of them its compaction);
+#: 70,000 at s = 0.8 (a compaction of about 3 hours here) is left to ``granscalp calibrate`` on a cluster.
 SCALING_SPANS = {1000: (0.2, 0.8), 10000: (0.2, 0.8), 30000: (0.2,)}
 #: The paper's shear (configs/paper.yaml): 30 % axial strain, a snapshot every 1 % (and the compacted one).
 PAPER_STRAIN, PAPER_SNAPSHOTS = 0.3, 31
@@ -775,7 +776,7 @@ def scaling(
 
 
 def scaling_70k() -> dict[str, pd.DataFrame]:
-    """``scaling`` at 70,000 disks, s = 0.2, then ``reload`` on its packing (about 1.7 h on 2 cores, most of it
+    """``scaling`` at 70,000 disks, s = 0.2, then ``reload`` on its packing (100 minutes on 2 cores, 80 of them
     the compaction)."""
     tables = scaling({70000: (0.2,)}, title="scaling_70k")
     n, s = 70000, 0.2
