@@ -51,25 +51,31 @@ def foreign_cores(since: tuple[float, float, float]) -> float:
     return ((now[1] - since[1]) - (now[2] - since[2])) / (now[0] - since[0])
 
 
+def _planned(raw: dict, folder: Path) -> list:
+    """The runs of the raw config ``raw``, written as a campaign in ``folder`` (not yet run)."""
+    cfg = config.from_dict(raw)
+    specs = sweep.expand(cfg)
+    campaign.write_resolved(folder, cfg, specs, engine.find_build(cfg.engine.build))
+    return specs
+
+
+def _run_alone(spec, folder: Path) -> tuple[dict, float, float]:
+    """Run one planned run by itself (quiet reporter, one job): its final state, wall seconds and the foreign
+    cores meanwhile."""
+    reporter = progress.PlainReporter(period_s=1e9)
+    reporter.started(1, 0)
+    t0 = time.perf_counter()
+    clock = _cpu_clock()
+    final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
+    return final, time.perf_counter() - t0, foreign_cores(clock)
+
+
 def run_sequentially(raw: dict, folder: Path) -> list[dict]:
     """Run every run of ``raw`` one at a time; rows of timings and results."""
-    cfg = config.from_dict(raw)
-    build = engine.find_build(cfg.engine.build)
-    specs = sweep.expand(cfg)
-    campaign.write_resolved(folder, cfg, specs, build)
     rows = []
-    for spec in specs:
-        reporter = progress.PlainReporter(period_s=1e9)
-        reporter.started(1, 0)
-        t0 = time.perf_counter()
-        clock = _cpu_clock()
-        final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
-        row = {
-            **spec.swept,
-            "status": final["status"],
-            "wall_time_s": time.perf_counter() - t0,
-            "foreign_cores": foreign_cores(clock),
-        }
+    for spec in _planned(raw, folder):
+        final, wall, foreign = _run_alone(spec, folder)
+        row = {**spec.swept, "status": final["status"], "wall_time_s": wall, "foreign_cores": foreign}
         if final["status"] == "completed":
             path = folder / spec.run_id / "result.h5"
             attrs = store.read_attrs(path)
@@ -615,17 +621,8 @@ def _scaling_run(raw: dict, folder: Path, threads: int) -> dict:
     """One shear run of ``scaling`` with ``engine.threads`` = ``threads``: speed, memory, sizes, export costs."""
     import json
 
-    cfg = config.from_dict({**raw, "engine": {"threads": threads}})
-    build = engine.find_build(cfg.engine.build)
-    (spec,) = sweep.expand(cfg)
-    campaign.write_resolved(folder, cfg, [spec], build)
-    reporter = progress.PlainReporter(period_s=1e9)
-    reporter.started(1, 0)
-    t0 = time.perf_counter()
-    clock = _cpu_clock()
-    final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
-    wall = time.perf_counter() - t0
-    foreign = foreign_cores(clock)
+    (spec,) = _planned({**raw, "engine": {"threads": threads}}, folder)
+    final, wall, foreign = _run_alone(spec, folder)
     run_dir = folder / spec.run_id
     n = spec.params["sample"]["n_particles"]
     row = {
