@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from granscalp import campaign, config, engine, launcher, progress, state, store, sweep
+from granscalp import campaign, config, engine, launcher, state, store, sweep
 
 OUT = Path("runs/bench")
 BASE = {
@@ -51,29 +51,18 @@ def foreign_cores(since: tuple[float, float, float]) -> float:
     return ((now[1] - since[1]) - (now[2] - since[2])) / (now[0] - since[0])
 
 
-def _planned(raw: dict, folder: Path) -> list:
-    """The runs of the raw config ``raw``, written as a campaign in ``folder`` (not yet run)."""
-    cfg = config.from_dict(raw)
-    specs = sweep.expand(cfg)
-    campaign.write_resolved(folder, cfg, specs, engine.find_build(cfg.engine.build))
-    return specs
-
-
 def _run_alone(spec, folder: Path) -> tuple[dict, float, float]:
-    """Run one planned run by itself (quiet reporter, one job): its final state, wall seconds and the foreign
-    cores meanwhile."""
-    reporter = progress.PlainReporter(period_s=1e9)
-    reporter.started(1, 0)
+    """Run one planned run by itself: its final state, wall seconds and the foreign cores meanwhile."""
     t0 = time.perf_counter()
     clock = _cpu_clock()
-    final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
+    final = launcher.run_alone(spec, folder)
     return final, time.perf_counter() - t0, foreign_cores(clock)
 
 
 def run_sequentially(raw: dict, folder: Path) -> list[dict]:
     """Run every run of ``raw`` one at a time; rows of timings and results."""
     rows = []
-    for spec in _planned(raw, folder):
+    for spec in campaign.write_planned(raw, folder):
         final, wall, foreign = _run_alone(spec, folder)
         row = {**spec.swept, "status": final["status"], "wall_time_s": wall, "foreign_cores": foreign}
         if final["status"] == "completed":
@@ -549,8 +538,9 @@ def overhead_alternated(n: int, span: float, strain: float) -> pd.DataFrame:
 #: Shear strain of each size in ``scaling``: >= 10 s of one-thread shear at N <= 10,000, >= 30 s above.
 SCALING_STRAIN = {1000: 0.045, 10000: 0.004, 30000: 0.003, 70000: 0.002}
 #: Size spans of each size in ``scaling``.  30,000 disks at s = 0.8 and 70,000 at s = 0.2 are benchmarks of their
-#: own (``scaling_30k_s08``, about 50 minutes; ``scaling_70k``, measured 100 minutes, 80 of them its compaction);
-#: 70,000 at s = 0.8 (a compaction of about 3 hours here) is left to ``granscalp calibrate`` on a cluster.
+#: own (``scaling_30k_s08``, measured 50 minutes, 34 of them its compaction; ``scaling_70k``, measured 100 minutes,
+#: 80 of them its compaction); so is 70,000 at s = 0.8 (``scaling_70k_s08``: a compaction of 2-3 hours here, which
+#: checkpoints, so the benchmark can be stopped and run again to go on).
 SCALING_SPANS = {1000: (0.2, 0.8), 10000: (0.2, 0.8), 30000: (0.2,)}
 #: The paper's shear (configs/paper.yaml): 30 % axial strain, a snapshot every 1 % (and the compacted one).
 PAPER_STRAIN, PAPER_SNAPSHOTS = 0.3, 31
@@ -621,7 +611,7 @@ def _scaling_run(raw: dict, folder: Path, threads: int) -> dict:
     """One shear run of ``scaling`` with ``engine.threads`` = ``threads``: speed, memory, sizes, export costs."""
     import json
 
-    (spec,) = _planned({**raw, "engine": {"threads": threads}}, folder)
+    (spec,) = campaign.write_planned({**raw, "engine": {"threads": threads}}, folder)
     final, wall, foreign = _run_alone(spec, folder)
     run_dir = folder / spec.run_id
     n = spec.params["sample"]["n_particles"]
@@ -782,9 +772,20 @@ def scaling_70k() -> dict[str, pd.DataFrame]:
 
 
 def scaling_30k_s08() -> dict[str, pd.DataFrame]:
-    """``scaling`` at 30,000 disks, s = 0.8 (about 50 min on 2 cores: its compaction takes ~2x the steps of
+    """``scaling`` at 30,000 disks, s = 0.8 (measured 50 min on 2 cores: its compaction took 2.5x the steps of
     s = 0.2)."""
     return scaling({30000: (0.8,)}, title="scaling_30k_s08")
+
+
+def scaling_70k_s08() -> dict[str, pd.DataFrame]:
+    """``scaling`` at 70,000 disks, s = 0.8, each thread count once (2, then 1).
+
+    Its compaction (~2.4x the 57,511 steps of s = 0.2, some 2-3 hours on 2 cores) checkpoints every
+    ``execution.checkpoint_minutes``: stopped with Ctrl-C (the engine checkpoints on the SIGTERM that follows),
+    the same command goes on from the checkpoint, and the packing records the compaction's steps and engine
+    seconds over every process.
+    """
+    return scaling({70000: (0.8,)}, repeats=1, title="scaling_70k_s08")
 
 
 def jobs() -> dict[str, pd.DataFrame]:
@@ -824,6 +825,7 @@ BENCHMARKS = {
     "scaling": scaling,
     "scaling_70k": scaling_70k,
     "scaling_30k_s08": scaling_30k_s08,
+    "scaling_70k_s08": scaling_70k_s08,
     "jobs": jobs,
     "overhead": overhead,
     "overhead_10k": overhead_10k,
@@ -839,7 +841,7 @@ BENCHMARKS = {
 
 
 #: Run only when named (too long for ``make bench``).
-OPTIONAL = {"scaling_70k", "scaling_30k_s08"}
+OPTIONAL = {"scaling_70k", "scaling_30k_s08", "scaling_70k_s08"}
 
 
 def main(argv: list[str]) -> int:
@@ -862,6 +864,7 @@ def main(argv: list[str]) -> int:
                 "scaling": "1,000-30,000 disks, s = 0.2 and 0.8, 4.5 % (1,000) to 0.3 % (30,000) axial strain",
                 "scaling_70k": "70,000 disks, s = 0.2, 0.2 % axial strain; reload on its packing",
                 "scaling_30k_s08": "30,000 disks, s = 0.8, 0.3 % axial strain",
+                "scaling_70k_s08": "70,000 disks, s = 0.8, 0.2 % axial strain",
                 "jobs": "4 runs of 600 disks, 4 % axial strain",
             }.get(name, f"{BASE['sample']['n_particles']} disks, s = 0.5, to 6 % axial strain")
             print(f"\n== {title} ({scene})")

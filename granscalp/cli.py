@@ -273,13 +273,14 @@ def _completed_facts(run_dir: Path) -> tuple[float, str]:
 
 
 def _checkpoint_facts(run_dir: Path, current: str) -> dict:
-    """The strain and age (s) of an unfinished run's newest usable checkpoint (NaN without one)."""
+    """The stage, strain and age (s) of an unfinished run's newest usable checkpoint (NaN without one)."""
     import time
 
     from .yade_scripts import checkpoint
 
     found = checkpoint.latest(str(run_dir), verify=False)[1] if current != "completed" else None
     return {
+        "checkpoint_stage": found.get("stage", "") if found else "",
         "checkpoint_strain": found["strain"] if found else np.nan,
         "checkpoint_age_s": time.time() - found["written"] if found else np.nan,
     }

@@ -327,7 +327,9 @@ class Execution:
     max_attempts: int = _f(3, POSITIVE_INT, "starts of a run at most, counting --retry-failed retries")
     confirm_above: int = _f(200, POSITIVE_INT, "a sweep of more runs needs --yes")
     checkpoint_minutes: float | None = _f(
-        30.0, Number(lo=0.0, lo_open=True, optional=True), "minutes between checkpoints of a shear (null: none)"
+        30.0,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "minutes between checkpoints of a compaction or shear (null: none)",
     )
 
 

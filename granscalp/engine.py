@@ -134,7 +134,8 @@ def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Pop
 
 
 def stop(process: subprocess.Popen, grace_s: float = 30.0) -> None:
-    """Terminate an engine process group (the engine checkpoints a shear on SIGTERM), then kill it if it lingers."""
+    """Terminate an engine process group (the engine checkpoints a compaction or shear on SIGTERM), then kill it
+    if it lingers."""
     if process.poll() is not None:
         return
     try:

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import normal_stiffness
+from .errors import EngineError
 from .grading import COMPACTED_SOLID_FRACTION
 from .yade_scripts import kinematics
 
@@ -93,7 +94,7 @@ def write_calibration(points: list[dict]) -> Path:
 
 def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
     """Measure particle-steps/s of a short shear (0.5 % strain) at each N, one run at a time, in ``folder``."""
-    from . import campaign, config, engine, launcher, progress, sweep
+    from . import campaign, launcher
 
     raw = {
         "campaign": {"name": "calibration"},
@@ -102,16 +103,11 @@ def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
         "compaction": {"max_steps": 20_000_000},
         "sweep": {"grid": {"sample.n_particles": list(sizes)}},
     }
-    cfg = config.from_dict(raw)
-    runs = sweep.expand(cfg)
-    campaign.write_resolved(folder, cfg, runs, engine.find_build(cfg.engine.build))
     points = []
-    for spec in runs:
-        reporter = progress.PlainReporter(period_s=1e9)
-        reporter.started(1, 0)
-        final = launcher.run_local([spec], folder, 1, reporter)[spec.run_id]
+    for spec in campaign.write_planned(raw, folder):
+        final = launcher.run_alone(spec, folder)
         if final["status"] != "completed":
-            raise RuntimeError(f"calibration run {spec.run_id}: {final['status']} {final.get('reason', '')}")
+            raise EngineError(f"calibration run {spec.run_id}: {final['status']} {final.get('reason', '')}")
         info = json.loads((folder / spec.run_id / "engine.json").read_text())
         points.append(measured_point(info, spec.params["sample"]["n_particles"]))
     return points

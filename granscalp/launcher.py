@@ -94,8 +94,12 @@ def conclude(job: Job, code: int) -> dict:
         if code < 0:
             return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
         if code == checkpoint.RESUMABLE:
-            at = engine.read_progress(job.run_dir).get("axial_strain", float("nan"))
-            reason = f"stopped by a signal at axial strain {at:.4f}, checkpointed; resumes from there"
+            prog = engine.read_progress(job.run_dir)
+            at, stage = prog.get("axial_strain", float("nan")), prog.get("stage", "?")
+            if checkpoint.sequence(str(job.run_dir)):
+                reason = f"stopped by a signal in {stage} at axial strain {at:.4f}, checkpointed; resumes from there"
+            else:
+                reason = f"stopped by a signal in {stage}, before any checkpoint; starts again"
             return _failed(job, "interrupted", reason, code, elapsed)
         if code == 3 and (job.run_dir / "guard.json").is_file():
             diagnostic = campaign.finalize_unstable(job.run_dir, job.spec, elapsed)
@@ -172,6 +176,27 @@ def run_local(
         for job in active.values():
             abandon(job, "granscalp stopped (interrupt or signal)")
     return final
+
+
+class _Silent:
+    """A reporter that shows nothing (``run_alone``)."""
+
+    def started(self, total: int, skipped: int) -> None:
+        pass
+
+    def run_update(self, run_id: str, progress: dict) -> None:
+        pass
+
+    def run_done(self, run_id: str, status: dict) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def run_alone(spec: RunSpec, out: Path) -> dict:
+    """Run one planned run by itself, showing nothing (a measurement: calibration, benchmarks); its final state."""
+    return run_local([spec], out, 1, _Silent())[spec.run_id]
 
 
 def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | None = None) -> dict:

@@ -1,7 +1,8 @@
-"""Checkpoints inside a run: a killed or signalled shear resumes where it stopped (real engine)."""
+"""Checkpoints inside a run: a killed or signalled compaction or shear resumes where it stopped (real engine)."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -13,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granscalp import state
+from granscalp import engine, state, store
 from granscalp.yade_scripts import checkpoint
 
 from .conftest import TINY
@@ -44,9 +45,9 @@ def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
     )
 
 
-def start(out: Path) -> subprocess.Popen:
+def start(out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "granscalp", "sweep", str(TINY), "--out", str(out), *SCENE],
+        [sys.executable, "-m", "granscalp", "sweep", str(TINY), "--out", str(out), *SCENE, *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -63,6 +64,25 @@ def newest_checkpoint(out: Path, min_strain: float = 0.0):
     return None
 
 
+def compaction_checkpoint(out: Path):
+    """(run folder, engine pid, checkpoint state) once a sealed checkpoint of the compaction exists while the
+    engine is still compacting."""
+    for run_dir in out.glob("*/"):
+        found = checkpoint.latest(str(run_dir))[1]
+        st = state.read_status(run_dir)
+        compacting = engine.read_progress(run_dir).get("stage") == "compaction"
+        if found and found["stage"] == "compaction" and st.get("status") == "running" and compacting:
+            return run_dir, st["pid"], found
+    return None
+
+
+def compaction_series(out: Path) -> pd.DataFrame:
+    """The dense series of the campaign's one run, compaction rows only."""
+    (path,) = out.glob("*/result.h5")
+    series = store.read_table(path, "series")
+    return series[series["stage"] == "compaction"]
+
+
 def snapshot_strains(run_dir: Path) -> list[float]:
     strains = []
     for path in sorted((run_dir / "snapshots").glob("snap_*.npz")):
@@ -77,11 +97,11 @@ def uninterrupted(tmp_path_factory):
     done = sweep(out, "--set", "execution.checkpoint_minutes=null")
     assert done.returncode == 0, done.stderr
     (run_dir,) = [p.parent for p in out.glob("*/result.h5")]
-    return pd.read_csv(out / "summary.csv").iloc[0], snapshot_strains(run_dir)
+    return pd.read_csv(out / "summary.csv").iloc[0], snapshot_strains(run_dir), compaction_series(out)
 
 
 def test_kill_9_mid_shear_resumes_from_the_checkpoint_and_agrees(tmp_path, uninterrupted):
-    reference, reference_strains = uninterrupted
+    reference, reference_strains, _ = uninterrupted
     out = tmp_path / "c"
     proc = start(out)
     run_dir, pid, found = wait_for(lambda: newest_checkpoint(out, min_strain=0.07), what="a checkpoint past 7 %")
@@ -149,21 +169,99 @@ def test_with_no_usable_checkpoint_the_run_starts_again_and_says_so(tmp_path):
     assert np.all(np.diff(snapshot_strains(run_dir)) > 0)
 
 
-def test_a_signal_in_compaction_stops_resumably_without_a_checkpoint(tmp_path):
-    """Checkpoints belong to the shear: a signal earlier stops the run (exit 4), which then starts again."""
+#: A checkpoint every 0.3 s: several in the compaction of 300 disks.
+OFTEN = ("--set", "execution.checkpoint_minutes=0.005")
+
+
+def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path, uninterrupted):
+    """A restart in compaction carries the scene and series over; its (q/p)* is not compared with the
+    uninterrupted run's interval: the rest of the compaction makes another packing (README, Checkpoints)."""
+    reference, _, reference_compaction = uninterrupted
     out = tmp_path / "c"
-    proc = start(out)
+    proc = start(out, *OFTEN)
+    run_dir, pid, found = wait_for(lambda: compaction_checkpoint(out), what="a checkpoint in compaction")
+    os.kill(pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert state.read_status(run_dir)["status"] == "interrupted"
+    resumed = sweep(out, *OFTEN)
+    assert resumed.returncode == 0, resumed.stderr
+    log = (run_dir / "engine.log").read_text()
+    info = json.loads((run_dir / "engine.json").read_text())
+    (restart,) = info["restarts"]
+    assert restart["stage"] == "compaction"
+    assert restart["step"] >= found["step"] > 0
+    assert f"resuming from checkpoint {restart['checkpoint']:04d} in compaction at step {restart['step']}" in log
+    assert info["packing"] == "made"
+    # The compaction went on, counted from its start: not made again from the restart.
+    assert info["preparation"]["compaction_steps"] > restart["step"]
+    assert info["timings"]["compaction_s"] > found["elapsed_s"]
+    # Its dense series is whole across the restart: rows at the same step intervals as the uninterrupted run's,
+    # none lost, none twice.
+    series = compaction_series(out).set_index("step")
+    reference_series = reference_compaction.set_index("step")
+    steps = series.index.to_numpy()
+    assert steps[0] == reference_series.index[0]
+    assert steps[0] < restart["step"] < steps[-1]
+    assert set(np.diff(steps)) == set(np.diff(reference_series.index.to_numpy()))
+    # The checkpoint held the compaction as it was: up to the restart the rows are the uninterrupted run's, bit
+    # for bit (periodic checkpoints do not perturb a run); in the five rows after it, the stresses differ by no
+    # more than the order in which reloaded contacts are summed (measured <= 6e-15 of the mean stress p; chaos
+    # then makes the difference grow ~10x per 500 steps, and the run a realization of its own, as another seed is).
+    stresses = ["sxx", "syy", "sxy", "wall_sxx", "wall_syy"]
+    before = steps[steps <= restart["step"]]
+    pd.testing.assert_frame_equal(
+        series.loc[before, ["time", *stresses]], reference_series.loc[before, ["time", *stresses]], rtol=0, atol=0
+    )
+    after = steps[steps > restart["step"]][:5]
+    assert (series.loc[after, "time"] == reference_series.loc[after, "time"]).all()
+    gap = (
+        (series.loc[after, stresses] - reference_series.loc[after, stresses])
+        .abs()
+        .div(reference_series.loc[after, "p"], axis=0)
+    )
+    assert gap.to_numpy().max() <= 1e-12, gap
+    assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
+    assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
+
+
+def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path):
+    out = tmp_path / "c"
+    proc = start(out, "--set", "execution.checkpoint_minutes=null")  # the signal's checkpoint only
     run_dir, pid = wait_for(lambda: running_engine(out, stage="compaction"), what="an engine in compaction")
     os.kill(pid, signal.SIGTERM)
     proc.communicate(timeout=60)
     st = state.read_status(run_dir)
     assert st["exit_code"] == checkpoint.RESUMABLE
-    assert "in compaction" in (run_dir / "engine.log").read_text()
-    assert "no checkpoint" in (run_dir / "engine.log").read_text()
-    assert not checkpoint.sequence(str(run_dir))
+    assert "in compaction" in st["reason"]
+    assert "checkpointed" in st["reason"]
+    log = (run_dir / "engine.log").read_text()
+    assert "in compaction at axial strain 0.00000: checkpoint 0001 written" in log
+    (name,) = checkpoint.sequence(str(run_dir))
+    status = subprocess.run(
+        [sys.executable, "-m", "granscalp", "status", str(out), "--format", "csv"], capture_output=True, text=True
+    )
+    assert status.returncode == 0, status.stderr
+    (shown,) = pd.read_csv(io.StringIO(status.stdout)).to_dict("records")
+    assert shown["checkpoint_stage"] == "compaction"
     resumed = sweep(out)
     assert resumed.returncode == 0, resumed.stderr
-    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
+    assert f"resuming from checkpoint {name} in compaction" in (run_dir / "engine.log").read_text()
+    (restart,) = json.loads((run_dir / "engine.json").read_text())["restarts"]
+    assert restart["stage"] == "compaction"
+
+
+def test_a_signal_in_deposition_stops_resumably_without_a_checkpoint(tmp_path):
+    """Deposition (fixed steps, short) holds no checkpoint: a signal there stops the run, which starts again."""
+    out = tmp_path / "c"
+    proc = start(out, "--set", "compaction.deposition_steps=200000")
+    run_dir, pid = wait_for(lambda: running_engine(out, stage="deposition"), what="an engine in deposition")
+    os.kill(pid, signal.SIGTERM)
+    proc.communicate(timeout=60)
+    st = state.read_status(run_dir)
+    assert st["exit_code"] == checkpoint.RESUMABLE
+    assert "before any checkpoint; starts again" in st["reason"]
+    assert "in deposition at axial strain 0.00000: no checkpoint" in (run_dir / "engine.log").read_text()
+    assert not checkpoint.sequence(str(run_dir))
 
 
 def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path):

@@ -133,6 +133,9 @@ def instantiate(spec, **extra):
 O = yade.Omega()
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
 WALL_AXES = ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1))
+#: Stages a run checkpoints in (periodically and on a signal) and resumes from; deposition, fixed and short, is
+#: run again.
+CHECKPOINTED_STAGES = ("compaction", "shear")
 
 
 def contact_force(phys):
@@ -237,6 +240,15 @@ class Biaxial:
         self.fixed_dt = kinematics.timestep(fixed, masses.min(), self.kn) if fixed else None
         self.snapshot_index = 0
         self.applied = [(0.0, 0.0)] * 4
+        self.compacted = False
+        self.compaction_t0_elapsed = None
+        # What the shear sets up (start_shear), as a checkpoint of the compaction holds it before then.
+        self.packing_source = None
+        self.last_wall_forces = None
+        self.next_export = self.height0 = self.strain_rate = self.shear_t0_elapsed = None
+        self.finished = False
+        self.target_ci = self.window_start = self.window_step0 = None
+        self.min_n_eff, self.target_due, self.target_checks, self.target_met = 0, 0, [], False
         fx = params["effects"]
         self.redetect = bool(params["engine"]["redetect_contacts"]) and (
             float(params["compaction"]["friction"]) == 0.0
@@ -475,12 +487,16 @@ class Biaxial:
                 O.pause()
         self.set_lateral_forces(vertical_too=self.stage == "compaction")
         self.maybe_progress()
-        if self.stage == "shear" and self.finished:
+        if (self.stage == "shear" and self.finished) or (self.stage == "compaction" and self.compacted):
             return
         if self.signalled is not None:
             self.checkpoint_due = "signal"
             O.pause()
-        elif self.stage == "shear" and self.checkpoint_s and time.time() - self.last_checkpoint >= self.checkpoint_s:
+        elif (
+            self.stage in CHECKPOINTED_STAGES
+            and self.checkpoint_s
+            and time.time() - self.last_checkpoint >= self.checkpoint_s
+        ):
             self.checkpoint_due = "periodic"
             O.pause()
 
@@ -779,20 +795,24 @@ class Biaxial:
         """Run ``steps`` steps (None: until the controller pauses); checkpoint when the controller asks.
 
         The main thread waits here in Python, so a signal reaches its handler while the engine runs.
-        A periodic checkpoint (shear only) continues the run; one asked for by a signal stops the process
-        with exit code RESUMABLE (outside the shear stage it stops without one: the run starts again).
+        A periodic checkpoint (compaction and shear) continues the run, to the same last step; one asked for
+        by a signal stops the process with exit code RESUMABLE (in deposition it stops without one: the run
+        starts again).
         """
+        end = None if steps is None else O.iter + steps
         while True:
-            if steps is None:
+            if end is None:
                 O.run()
+            elif O.iter < end:
+                O.run(end - O.iter)
             else:
-                O.run(steps)
+                return
             while O.running:
                 time.sleep(0.02)
             due, self.checkpoint_due = self.checkpoint_due, None
             if due is None:
                 return
-            if self.stage == "shear":
+            if self.stage in CHECKPOINTED_STAGES:
                 self.write_checkpoint(due)
             if due == "signal":
                 self.maybe_progress(force=True)
@@ -802,7 +822,11 @@ class Biaxial:
                         self.signalled,
                         self.stage,
                         self.axial_strain(),
-                        "checkpoint %04d written" % self.checkpoint_seq if self.stage == "shear" else "no checkpoint",
+                        (
+                            "checkpoint %04d written" % self.checkpoint_seq
+                            if self.stage in CHECKPOINTED_STAGES
+                            else "no checkpoint"
+                        ),
                     )
                 )
                 sys.stderr.flush()
@@ -836,6 +860,8 @@ class Biaxial:
         "last_wall_forces",
         "shear_t0_elapsed",
         "restarts",
+        "compacted",
+        "compaction_t0_elapsed",
     )
 
     def elapsed(self):
@@ -856,7 +882,8 @@ class Biaxial:
         self.timings["checkpoint_s"] = self.timings.get("checkpoint_s", 0.0) + time.time() - t0
 
     def resume(self):
-        """Continue from the newest usable checkpoint; False (and a clean start) if there is none."""
+        """Continue from the newest usable checkpoint: the stage it was written in ("compaction" or "shear"),
+        or None (and a clean start) if there is none."""
         path, state, problems = checkpoint.latest(".")
         if path is not None and any(name not in state for name in self.STATE):
             # Written by another version of this script: its controller state is not this one's.
@@ -870,7 +897,7 @@ class Biaxial:
             shutil.rmtree(checkpoint.FOLDER, ignore_errors=True)
             for name in os.listdir("snapshots"):  # a fresh start exports every snapshot anew
                 os.remove(os.path.join("snapshots", name))
-            return False
+            return None
         O.load(os.path.join(path, "scene.yade.gz"))
         self.read_history(os.path.join(path, "history.npz"))
         for name in self.STATE:
@@ -882,17 +909,21 @@ class Biaxial:
         O.trackEnergy = bool(self.p["scene"]["track_energy"])
         self.checkpoint_seq = int(state["seq"])
         self.elapsed_before = float(state["elapsed_s"])
+        if self.stage == "compaction" and self.redetect:
+            O.interactions.clear()  # as for a loaded packing (see prepare): no contact holds history yet
         # Snapshots exported after the checkpoint are exported again by the resumed run.
         for name in os.listdir("snapshots"):
             if name.startswith("snap_") and int(name[5:9]) >= self.snapshot_index:
                 os.remove(os.path.join("snapshots", name))
-        self.restarts.append({"checkpoint": self.checkpoint_seq, "step": O.iter, "strain": self.axial_strain()})
+        self.restarts.append(
+            {"checkpoint": self.checkpoint_seq, "stage": self.stage, "step": O.iter, "strain": self.axial_strain()}
+        )
         sys.stderr.write(
-            "engine: resuming from checkpoint %04d at step %d, axial strain %.5f\n"
-            % (self.checkpoint_seq, O.iter, self.axial_strain())
+            "engine: resuming from checkpoint %04d in %s at step %d, axial strain %.5f\n"
+            % (self.checkpoint_seq, self.stage, O.iter, self.axial_strain())
         )
         sys.stderr.flush()
-        return True
+        return self.stage
 
     # ------------------------------------------------------------ stages
     def deposit(self):
@@ -910,13 +941,16 @@ class Biaxial:
     def mean_grain_height(self):
         return float(np.mean([O.bodies[i].state.pos[1] for i in range(4, len(O.bodies))]))
 
-    def compact(self):
-        self.begin_stage("compaction")
-        self.compacted = False
-        t0 = time.time()
-        self.free_walls()
-        self.set_lateral_forces(vertical_too=True)
-        self.run_engine(int(self.p["compaction"]["max_steps"]) + 1)
+    def compact(self, resumed=False):
+        """Compact to the confining stress, or (``resumed``) go on with a compaction a checkpoint held."""
+        max_steps = int(self.p["compaction"]["max_steps"])
+        if not resumed:
+            self.begin_stage("compaction")
+            self.compacted = False
+            self.compaction_t0_elapsed = self.elapsed()
+            self.free_walls()
+            self.set_lateral_forces(vertical_too=True)
+        self.run_engine(max_steps + 1 - (O.iter - self.stage_start))
         self.raise_failure()
         if not self.compacted:
             # Raises with the wall stresses once max_steps is reached: the forces of the controller's last call
@@ -925,17 +959,18 @@ class Biaxial:
             self.check_compaction(self.last_wall_forces or self.wall_forces())
             raise RuntimeError("compaction stopped before converging")
         self.prep_info["compaction_steps"] = O.iter - self.stage_start
-        self.timings["compaction_s"] = time.time() - t0
+        self.timings["compaction_s"] = self.elapsed() - self.compaction_t0_elapsed  # over every process
         # The packing's own record (a run reusing it reads it): what making it cost, with how many threads.
         self.prep_info["compaction_s"] = self.timings["compaction_s"]
         self.prep_info["placement_s"] = self.timings.get("placement_s", 0.0)
         self.prep_info["threads"] = O.numThreads
 
-    def prepare(self):
+    def prepare(self, resumed=False):
         """The compacted packing: loaded when a run of equal preparation made it, else made and saved.
 
         Both paths continue from the saved files (scene, compacted snapshot, preparation history), so a
         reused packing gives the same bits as a fresh one.  An flock serializes runs sharing a packing.
+        ``resumed``: a checkpoint's compaction is loaded; it goes on, unless the packing was made meanwhile.
         """
         packing = self.p["packing"]
         path = packing["path"]
@@ -949,9 +984,10 @@ class Biaxial:
                 self.packing_source = "reused"
             else:
                 self.packing_source = "made"
-                self.build()
-                self.deposit()
-                self.compact()
+                if not resumed:
+                    self.build()
+                    self.deposit()
+                self.compact(resumed)
                 # The compacted state's snapshot and the preparation's history belong to the packing.
                 self.export_snapshot(0.0, self.last_wall_forces)
                 os.replace("snapshots/snap_0000.npz", stem + ".snap.npz")
@@ -1061,8 +1097,9 @@ class Biaxial:
 
 
 SCENE = Biaxial(PARAMS)
-if not SCENE.resume():
-    SCENE.prepare()
+RESUMED = SCENE.resume()
+if RESUMED != "shear":
+    SCENE.prepare(resumed=RESUMED == "compaction")
     SCENE.start_shear()
 SCENE.run_shear()
 SCENE.finish()
