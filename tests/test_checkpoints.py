@@ -224,14 +224,21 @@ def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path,
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
 
 
-def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path):
-    out = tmp_path / "c"
-    proc = start(out, "--set", "execution.checkpoint_minutes=null")  # the signal's checkpoint only
-    run_dir, pid = wait_for(lambda: running_engine(out, stage="compaction"), what="an engine in compaction")
+def signalled_in(out: Path, stage: str, *extra: str) -> tuple[Path, dict]:
+    """Start the sweep and SIGTERM its engine once it runs ``stage``: the run's folder and status, once stopped
+    resumably."""
+    proc = start(out, *extra)
+    run_dir, pid = wait_for(lambda: running_engine(out, stage=stage), what=f"an engine in {stage}")
     os.kill(pid, signal.SIGTERM)
     proc.communicate(timeout=60)
     st = state.read_status(run_dir)
     assert st["exit_code"] == checkpoint.RESUMABLE
+    return run_dir, st
+
+
+def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path):
+    out = tmp_path / "c"
+    run_dir, st = signalled_in(out, "compaction", "--set", "execution.checkpoint_minutes=null")  # its own only
     assert "in compaction" in st["reason"]
     assert "checkpointed" in st["reason"]
     log = (run_dir / "engine.log").read_text()
@@ -253,12 +260,7 @@ def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path)
 def test_a_signal_in_deposition_stops_resumably_without_a_checkpoint(tmp_path):
     """Deposition (fixed steps, short) holds no checkpoint: a signal there stops the run, which starts again."""
     out = tmp_path / "c"
-    proc = start(out, "--set", "compaction.deposition_steps=200000")
-    run_dir, pid = wait_for(lambda: running_engine(out, stage="deposition"), what="an engine in deposition")
-    os.kill(pid, signal.SIGTERM)
-    proc.communicate(timeout=60)
-    st = state.read_status(run_dir)
-    assert st["exit_code"] == checkpoint.RESUMABLE
+    run_dir, st = signalled_in(out, "deposition", "--set", "compaction.deposition_steps=200000")
     assert "before any checkpoint; starts again" in st["reason"]
     assert "in deposition at axial strain 0.00000: no checkpoint" in (run_dir / "engine.log").read_text()
     assert not checkpoint.sequence(str(run_dir))
