@@ -54,24 +54,15 @@ def start(out: Path, *extra: str) -> subprocess.Popen:
     )
 
 
-def newest_checkpoint(out: Path, min_strain: float = 0.0):
-    """(run folder, engine pid, checkpoint state) once a sealed checkpoint at >= min_strain exists."""
-    for run_dir in out.glob("*/"):
-        path, found, _ = checkpoint.latest(str(run_dir))
-        st = state.read_status(run_dir)
-        if found and found["strain"] >= min_strain and st.get("status") == "running":
-            return run_dir, st["pid"], found
-    return None
-
-
-def compaction_checkpoint(out: Path):
-    """(run folder, engine pid, checkpoint state) once a sealed checkpoint of the compaction exists while the
-    engine is still compacting."""
+def newest_checkpoint(out: Path, min_strain: float = 0.0, stage: str | None = None):
+    """(run folder, engine pid, checkpoint state) once a sealed checkpoint at >= min_strain exists while the
+    engine runs; with `stage`, only a checkpoint of that stage while the engine is still in it."""
     for run_dir in out.glob("*/"):
         found = checkpoint.latest(str(run_dir))[1]
         st = state.read_status(run_dir)
-        compacting = engine.read_progress(run_dir).get("stage") == "compaction"
-        if found and found["stage"] == "compaction" and st.get("status") == "running" and compacting:
+        if not found or found["strain"] < min_strain or st.get("status") != "running":
+            continue
+        if stage is None or (found["stage"] == stage and engine.read_progress(run_dir).get("stage") == stage):
             return run_dir, st["pid"], found
     return None
 
@@ -179,7 +170,7 @@ def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path,
     reference, _, reference_compaction = uninterrupted
     out = tmp_path / "c"
     proc = start(out, *OFTEN)
-    run_dir, pid, found = wait_for(lambda: compaction_checkpoint(out), what="a checkpoint in compaction")
+    run_dir, pid, found = wait_for(lambda: newest_checkpoint(out, stage="compaction"), what="a compaction checkpoint")
     os.kill(pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     assert state.read_status(run_dir)["status"] == "interrupted"
