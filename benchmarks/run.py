@@ -539,8 +539,8 @@ def overhead_alternated(n: int, span: float, strain: float) -> pd.DataFrame:
 SCALING_STRAIN = {1000: 0.045, 10000: 0.004, 30000: 0.003, 70000: 0.002}
 #: Size spans of each size in ``scaling``.  30,000 disks at s = 0.8 and 70,000 at s = 0.2 are benchmarks of their
 #: own (``scaling_30k_s08``, measured 50 minutes, 34 of them its compaction; ``scaling_70k``, measured 100 minutes,
-#: 80 of them its compaction); so is 70,000 at s = 0.8 (``scaling_70k_s08``: a compaction of 2-3 hours here, which
-#: checkpoints, so the benchmark can be stopped and run again to go on).
+#: 80 of them its compaction); so is 70,000 at s = 0.8 (``scaling_70k_s08``, measured 2 h 45 min, 2 h 36 min of them
+#: its compaction, which checkpoints, so the benchmark can be stopped and run again to go on).
 SCALING_SPANS = {1000: (0.2, 0.8), 10000: (0.2, 0.8), 30000: (0.2,)}
 #: The paper's shear (configs/paper.yaml): 30 % axial strain, a snapshot every 1 % (and the compacted one).
 PAPER_STRAIN, PAPER_SNAPSHOTS = 0.3, 31
@@ -780,7 +780,7 @@ def scaling_30k_s08() -> dict[str, pd.DataFrame]:
 def scaling_70k_s08() -> dict[str, pd.DataFrame]:
     """``scaling`` at 70,000 disks, s = 0.8, each thread count once (2, then 1).
 
-    Its compaction (~2.4x the 57,511 steps of s = 0.2, some 2-3 hours on 2 cores) checkpoints every
+    Its compaction (135,511 steps, 2.36x those of s = 0.2: 2 h 36 min on 2 cores) checkpoints every
     ``execution.checkpoint_minutes``: stopped with Ctrl-C (the engine checkpoints on the SIGTERM that follows),
     the same command goes on from the checkpoint, and the packing records the compaction's steps and engine
     seconds over every process.

@@ -1,7 +1,8 @@
 # The paper's grid (Estrada et al.): s in {0.2, ..., 0.9}, b in {1, ..., 5}, a = 1, mu = 0.4, mu_wall = 0.
 # Sample sizes as in the paper: 10,000 disks at b = 1 up to ~70,000 at b = 5 (the paper gives only the
 # two ends; the values between are interpolated linearly).  25 runs; meant for a cluster:
-# at ~2.5e6 particle-steps/s per core, one b = 5, s = 0.9 run is days of one core.
+# at the measured ~0.67e6 particle-steps/s per core at 70,000 disks, one b = 5, s = 0.9 run is ~8 h of one
+# core (`granscalp sweep configs/paper.yaml --dry-run` prints each run's estimate).
 campaign:
   name: paper
   out: runs/paper
@@ -46,11 +47,12 @@ slurm:                       # granscalp sweep configs/paper.yaml --backend slur
   signal_seconds: 300        # warning before the limit: checkpoint, requeue
   max_requeues: 20
   # Measured (BENCHMARKS.md, "Scaling"): engine peak RSS 0.27 GB at 1,000 disks, 0.36 GB at 10,000, 0.61 GB at
-  # 30,000, 1.08 GB at 70,000 (a run making its packing; 0.79 GB reusing it); result.h5 of 31 snapshots parsed
-  # and written by the host after the engine exits: 0.44 GB at 30,000, 0.95 GB at 70,000.  3G is 2.8x the largest.
+  # 30,000, 1.08 GB at 70,000 (a run making its packing; 0.79 GB reusing it; at s = 0.8 0.83 and 0.75 GB);
+  # result.h5 of 31 snapshots parsed and written by the host after the engine exits: 0.44 GB at 30,000, 0.95 GB
+  # at 70,000.  3G is 2.8x the largest.
   mem: 3G
   # One core per run, as engine.threads (default 1): the cheapest in core-hours.  2 threads ran the shear 1.3x
-  # faster at 10,000 disks, 1.6-1.7x at 30,000, 1.4x at 70,000; to use them set engine.threads: 2 AND
+  # faster at 10,000 disks, 1.6-1.7x at 30,000, 1.4-1.7x at 70,000; to use them set engine.threads: 2 AND
   # cpus_per_task: 2 (a thread without a core of its own made the run ~10x slower here).
   cpus_per_task: 1
   max_concurrent: 25
