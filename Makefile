@@ -42,11 +42,11 @@ test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real loc
 	$(BIN)/pytest
 
 lint: install  ## ruff on the package, the tests and the engine scripts
-	$(BIN)/ruff check granscalp tests benchmarks
-	$(BIN)/ruff format --check granscalp tests benchmarks
+	$(BIN)/ruff check granscalp yade_scripts tests benchmarks
+	$(BIN)/ruff format --check granscalp yade_scripts tests benchmarks
 
 format: install
-	$(BIN)/ruff format granscalp tests benchmarks
+	$(BIN)/ruff format granscalp yade_scripts tests benchmarks
 
 bench: install  ## Benchmarks: ratios measured side by side in one run
 	$(BIN)/python -m benchmarks.run

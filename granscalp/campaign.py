@@ -28,7 +28,7 @@ from .config import Analysis, Config, Execution, Guards, from_dict, normal_stiff
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, params_hash
-from .yade_scripts import checkpoint, steady
+from .yade_scripts import checkpoint, contract, steady
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
@@ -120,7 +120,7 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
             "reuse": spec.params["compaction"]["reuse"],
             "path": str((Path(out) / PACKINGS / f"{key}.yade.gz").resolve())
             if spec.params["compaction"]["reuse"]
-            else str((Path(out) / spec.run_id / "packing.yade.gz").resolve()),
+            else str((Path(out) / spec.run_id / contract.OWN_PACKING_FILE).resolve()),
         },
     }
 
@@ -137,12 +137,12 @@ def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
         resumable = False
     if run_dir.exists():
         for stale in (
-            *(() if resumable else ("snapshots",)),
-            "history.npz",
-            "engine.json",
-            "progress.json",
-            "packing.yade.gz",
-            "guard.json",
+            *(() if resumable else (contract.SNAPSHOT_FOLDER,)),
+            contract.HISTORY_FILE,
+            contract.ENGINE_FILE,
+            contract.PROGRESS_FILE,
+            contract.OWN_PACKING_FILE,
+            contract.GUARD_FILE,
             RESULT_FILE,
         ):
             path = run_dir / stale
@@ -156,9 +156,9 @@ def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
 
 def finalize_unstable(run_dir: Path, spec: RunSpec, wall_time_s: float) -> dict:
     """Keep an unstable run's diagnostic and what it exported in ``result.h5`` (no summary: not valid)."""
-    diagnostic = json.loads((run_dir / "guard.json").read_text())
+    diagnostic = json.loads((run_dir / contract.GUARD_FILE).read_text())
     snapshots = store.read_snapshots(run_dir)
-    tables = store.read_history(run_dir)[0] if (run_dir / "history.npz").is_file() else {}
+    tables = store.read_history(run_dir)[0] if (run_dir / contract.HISTORY_FILE).is_file() else {}
     attrs = {
         "run_id": spec.run_id,
         "params": spec.params,
@@ -176,7 +176,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     if not snapshots:
         raise EngineError(f"run {spec.run_id}: expected snapshots in {run_dir / 'snapshots'}, got none")
     tables, history_meta = store.read_history(run_dir)
-    engine_info = json.loads((run_dir / "engine.json").read_text())
+    engine_info = json.loads((run_dir / contract.ENGINE_FILE).read_text())
     thickness = spec.params["sample"]["thickness"]
     analysis = campaign_section(run_dir.parent, "analysis", Analysis)
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)

@@ -36,7 +36,7 @@ from . import (
     sweep,
 )
 from .errors import ConfigError, GranscalpError
-from .yade_scripts.checkpoint import RESUMABLE
+from .yade_scripts.contract import RESUMABLE
 
 FORMATS = click.Choice(["table", "csv", "json"])
 #: Rows a dry run lists of a sweep larger than execution.confirm_above.

@@ -21,17 +21,20 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import yade_scripts
 from .errors import EngineError
+from .yade_scripts import contract
 
 LAUNCHERS = {"double": "yade", "longdouble": "yade-longdouble", "float128": "yade-float128", "mpfr150": "yade-mpfr150"}
 #: Debian's ``yade`` package ships every precision build (there are no separate packages).
 PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150": "yade"}
-#: The scripts run inside YADE ship as package data (``granscalp/yade_scripts``).
-SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(__file__).resolve().parent / "yade_scripts"))
+#: The scripts run inside YADE: the tree's top-level ``yade_scripts/``, installed as the package
+#: ``granscalp.yade_scripts`` (pyproject's package-dir), so found through that package wherever it is.
+SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(yade_scripts.__file__).resolve().parent))
 SCRIPT_NAME = "biaxial.py"
 #: Every file the engine runs (copied into each run folder): the script, the statistics and the export
 #: column names it imports.
-SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "exports.py", "checkpoint.py", "kinematics.py")
+SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "contract.py", "checkpoint.py", "kinematics.py")
 
 
 def script_path() -> Path:
@@ -100,8 +103,8 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
         shutil.copyfile(SCRIPT_DIR / name, run_dir / name)
     tmp = run_dir / "params.json.tmp"
     tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(run_dir / "params.json")
-    command = [build.interpreter, SCRIPT_NAME, "params.json"]
+    tmp.replace(run_dir / contract.PARAMS_FILE)
+    command = [build.interpreter, SCRIPT_NAME, contract.PARAMS_FILE]
     (run_dir / "run.sh").write_text(
         "#!/bin/sh\n# Reproduces this run by hand (YADE as a module: no console, no server).\n"
         f'cd "$(dirname "$0")" && OMP_NUM_THREADS={int(data["engine"].get("threads", 1))} exec {shlex.join(command)}\n'
@@ -118,7 +121,7 @@ def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Pop
     env.pop("PYTHONPATH", None)
     env.pop("PYTHONHOME", None)
     env.pop("VIRTUAL_ENV", None)
-    log = open(run_dir / "engine.log", "wb")
+    log = open(run_dir / contract.LOG_FILE, "wb")
     try:
         return subprocess.Popen(
             command,
@@ -160,7 +163,7 @@ def signal_group(process: subprocess.Popen, signum: int) -> None:
 
 def log_tail(run_dir: Path, lines: int = 8) -> str:
     """The last lines of a run's engine log (empty if none)."""
-    path = run_dir / "engine.log"
+    path = run_dir / contract.LOG_FILE
     if not path.is_file():
         return ""
     text = path.read_text(errors="replace").splitlines()
@@ -170,6 +173,6 @@ def log_tail(run_dir: Path, lines: int = 8) -> str:
 def read_progress(run_dir: Path) -> dict:
     """The engine's latest progress record (stage, step, strain), or {}."""
     try:
-        return json.loads((run_dir / "progress.json").read_text())
+        return json.loads((run_dir / contract.PROGRESS_FILE).read_text())
     except (OSError, ValueError):
         return {}

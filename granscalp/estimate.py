@@ -23,7 +23,7 @@ import numpy as np
 from .config import normal_stiffness
 from .errors import EngineError
 from .grading import COMPACTED_SOLID_FRACTION
-from .yade_scripts import kinematics
+from .yade_scripts import contract, kinematics
 
 DEFAULT = Path(__file__).with_name("calibration.json")
 
@@ -108,6 +108,6 @@ def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
         final = launcher.run_alone(spec, folder)
         if final["status"] != "completed":
             raise EngineError(f"calibration run {spec.run_id}: {final['status']} {final.get('reason', '')}")
-        info = json.loads((folder / spec.run_id / "engine.json").read_text())
+        info = json.loads((folder / spec.run_id / contract.ENGINE_FILE).read_text())
         points.append(measured_point(info, spec.params["sample"]["n_particles"]))
     return points

@@ -18,7 +18,7 @@ from typing import Protocol
 from . import campaign, engine, state
 from .errors import GranscalpError
 from .sweep import RunSpec
-from .yade_scripts import checkpoint
+from .yade_scripts import checkpoint, contract
 
 
 class Reporter(Protocol):
@@ -69,7 +69,7 @@ def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float
         exit_code=code,
         reason=reason,
         wall_time_s=elapsed,
-        log=str(job.run_dir / "engine.log"),
+        log=str(job.run_dir / contract.LOG_FILE),
         log_tail=engine.log_tail(job.run_dir),
         **extra,
     )
@@ -93,7 +93,7 @@ def conclude(job: Job, code: int) -> dict:
     try:
         if code < 0:
             return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
-        if code == checkpoint.RESUMABLE:
+        if code == contract.RESUMABLE:
             prog = engine.read_progress(job.run_dir)
             at, stage = prog.get("axial_strain", float("nan")), prog.get("stage", "?")
             if checkpoint.sequence(str(job.run_dir)):
@@ -101,7 +101,7 @@ def conclude(job: Job, code: int) -> dict:
             else:
                 reason = f"stopped by a signal in {stage}, before any checkpoint; starts again"
             return _failed(job, "interrupted", reason, code, elapsed)
-        if code == 3 and (job.run_dir / "guard.json").is_file():
+        if code == contract.UNSTABLE and (job.run_dir / contract.GUARD_FILE).is_file():
             diagnostic = campaign.finalize_unstable(job.run_dir, job.spec, elapsed)
             reason = (
                 f"guard {diagnostic['guard']} tripped in {diagnostic['stage']} at step {diagnostic['step']} "
@@ -203,7 +203,7 @@ def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | 
     """Run a single run to its end in this process (a Slurm task); return its final state.
 
     SIGUSR1, or the clock reaching ``stop_at`` (s since the epoch: the task's own deadline), makes the
-    engine checkpoint and stop, resumable (exit code ``checkpoint.RESUMABLE``).
+    engine checkpoint and stop, resumable (exit code ``contract.RESUMABLE``).
     """
     if state.effective_state(Path(out) / spec.run_id) == "completed":
         return state.read_status(Path(out) / spec.run_id)

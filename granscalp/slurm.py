@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .errors import CampaignError
 from .state import write_atomic
-from .yade_scripts.checkpoint import RESUMABLE
+from .yade_scripts.contract import RESUMABLE
 
 SLURM_DIR = "slurm"
 JOBS_FILE = "jobs.json"

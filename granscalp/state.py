@@ -34,6 +34,7 @@ from pathlib import Path
 
 from . import store
 from .errors import CampaignError
+from .yade_scripts import contract
 
 STATUS_FILE = "status.json"
 RESULT_FILE = "result.h5"
@@ -186,5 +187,5 @@ def stale_runs(out: Path, current: set[str]) -> list[str]:
     if not out.is_dir():
         return []
     return sorted(
-        p.name for p in out.iterdir() if p.is_dir() and p.name not in current and (p / "params.json").is_file()
+        p.name for p in out.iterdir() if p.is_dir() and p.name not in current and (p / contract.PARAMS_FILE).is_file()
     )

@@ -31,10 +31,12 @@ import numpy as np
 import pandas as pd
 
 from .errors import EngineError
-from .yade_scripts import exports
+from .yade_scripts import contract
 
 N_WALLS = 4
-CONTACT_COLUMNS = [
+#: Columns of the host's contact frame (granscalp.store.contacts_frame): branch vector l, force on body 2 and its
+#: normal and tangential parts, a wall flag; built from the engine's SNAPSHOT_CONTACT_COLUMNS.
+CONTACT_FRAME_COLUMNS = [
     "id1",
     "id2",
     "x1",
@@ -54,12 +56,12 @@ CONTACT_COLUMNS = [
     "overlap",
     "wall",
 ]
-#: The engine's tables and stages, by name: one definition shared with the engine (yade_scripts/exports.py).
-BODY_COLUMNS = list(exports.BODY_COLUMNS)
-STAGES = exports.STAGES
-ENGINE_CONTACT_COLUMNS = exports.CONTACT_COLUMNS
-ENGINE_WALL_COLUMNS = exports.WALL_COLUMNS
-EXPORT_FORMAT = exports.EXPORT_FORMAT
+#: The engine's tables and stages, by name: one definition shared with the engine (yade_scripts/contract.py).
+BODY_COLUMNS = list(contract.BODY_COLUMNS)
+STAGES = contract.STAGES
+ENGINE_CONTACT_COLUMNS = contract.SNAPSHOT_CONTACT_COLUMNS
+ENGINE_WALL_COLUMNS = contract.WALL_COLUMNS
+EXPORT_FORMAT = contract.EXPORT_FORMAT
 
 
 def _named(z, name: str, required: tuple[str, ...], path: Path) -> dict[str, np.ndarray]:
@@ -118,7 +120,7 @@ def contacts_frame(raw: dict[str, np.ndarray]) -> pd.DataFrame:
         "overlap": raw["overlap"],
         "wall": (wall1 | wall2).astype(np.int64),
     }
-    return pd.DataFrame(table, columns=CONTACT_COLUMNS)
+    return pd.DataFrame(table, columns=CONTACT_FRAME_COLUMNS)
 
 
 def read_snapshot(path: Path) -> dict:
@@ -152,7 +154,7 @@ def read_snapshot(path: Path) -> dict:
 
 def read_snapshots(run_dir: Path) -> list[dict]:
     """All snapshots of a run folder, in export order."""
-    return [read_snapshot(p) for p in sorted((run_dir / "snapshots").glob("snap_*.npz"))]
+    return [read_snapshot(p) for p in sorted((run_dir / contract.SNAPSHOT_FOLDER).glob(contract.SNAPSHOT_GLOB))]
 
 
 #: What the host needs of the dense series (the engine script's HISTORY_COLUMNS names every column it writes;
@@ -169,7 +171,7 @@ def read_history(run_dir: Path) -> tuple[dict[str, pd.DataFrame], dict]:
 
     Stage codes become names (from the file's own list of stages).
     """
-    path = Path(run_dir) / "history.npz"
+    path = Path(run_dir) / contract.HISTORY_FILE
     with np.load(path) as z:
         meta = _meta(z, path)
         history = pd.DataFrame(_named(z, "history", HISTORY_REQUIRED, path))

@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from . import campaign, grading, state, store, sweep
+from .yade_scripts import contract
 
 COLUMNS = [
     "run_id",
@@ -107,7 +108,7 @@ def build(out: Path) -> pd.DataFrame:
     doc = campaign.read_resolved(out)
     rows = [_row(out / run["run_id"], run["params"], run["swept"], stale=False) for run in doc["runs"]]
     for run_id in state.stale_runs(out, {run["run_id"] for run in doc["runs"]}):
-        params = json.loads((out / run_id / "params.json").read_text())
+        params = json.loads((out / run_id / contract.PARAMS_FILE).read_text())
         rows.append(_row(out / run_id, params, {}, stale=True))
     frame = pd.DataFrame(rows)
     extra = [c for c in frame.columns if c not in COLUMNS]

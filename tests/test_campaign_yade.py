@@ -115,7 +115,7 @@ def test_status_summary_and_contacts_commands(tiny_campaign):
     frame = pd.read_csv(
         io.StringIO(contacts.output.split("\n", 1)[1] if contacts.output.startswith("#") else contacts.output)
     )
-    assert list(frame.columns) == store.CONTACT_COLUMNS
+    assert list(frame.columns) == store.CONTACT_FRAME_COLUMNS
     assert len(frame) > 100
     # Compression positive; the viscous part may make a separating contact slightly negative.
     assert (frame["fn"] > -0.05 * frame["fn"].abs().max()).all()

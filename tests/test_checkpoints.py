@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
-from granscalp.yade_scripts import checkpoint
 
 from .conftest import TINY
 from .test_faults import alive, running_engine, wait_for
@@ -132,7 +132,7 @@ def test_a_signal_checkpoints_and_a_corrupt_checkpoint_is_passed_over(tmp_path):
     wait_for(lambda: not alive(pid), timeout_s=30, what="the engine to stop")
     st = state.read_status(run_dir)
     assert st["status"] == "interrupted"
-    assert st["exit_code"] == checkpoint.RESUMABLE
+    assert st["exit_code"] == contract.RESUMABLE
     assert "checkpointed" in st["reason"]
     newest, previous = checkpoint.sequence(str(run_dir))[:2]
     scene = run_dir / checkpoint.FOLDER / newest / "scene.yade.gz"
@@ -223,7 +223,7 @@ def signalled_in(out: Path, stage: str, *extra: str) -> tuple[Path, dict]:
     os.kill(pid, signal.SIGTERM)
     proc.communicate(timeout=60)
     st = state.read_status(run_dir)
-    assert st["exit_code"] == checkpoint.RESUMABLE
+    assert st["exit_code"] == contract.RESUMABLE
     return run_dir, st
 
 

@@ -7,9 +7,9 @@ import json
 
 import numpy as np
 import pytest
+from granscalp.yade_scripts.contract import HISTORY_COLUMNS
 
 from granscalp import store
-from granscalp.yade_scripts.exports import HISTORY_COLUMNS
 
 from .conftest import SHORT, sweep_summary
 

@@ -65,12 +65,14 @@ import steady  # noqa: E402  (copied beside this script; numpy only)
 import yade  # noqa: E402
 import yade.config  # noqa: E402
 import yade.wrapper as W  # noqa: E402
-from exports import (  # noqa: E402  (copied beside this script: the column names the host reads)
+from contract import (  # noqa: E402  (copied beside this script: the names the host reads)
     BODY_COLUMNS,
-    CONTACT_COLUMNS,
     EXPORT_FORMAT,
     HISTORY_COLUMNS,
+    RESUMABLE,
+    SNAPSHOT_CONTACT_COLUMNS,
     STAGES,
+    UNSTABLE,
     WALL_COLUMNS,
 )
 from yade import utils  # noqa: E402
@@ -635,7 +637,7 @@ class Biaxial:
         self.maybe_progress(force=True)
         sys.stderr.write("guard %s tripped: %s\n" % (guard, json.dumps(diagnostic, default=float)))
         sys.stderr.flush()
-        os._exit(3)
+        os._exit(UNSTABLE)
 
     def check_compaction(self, forces):
         comp = self.p["compaction"]
@@ -762,7 +764,7 @@ class Biaxial:
         name = "snapshots/snap_%04d.npz" % self.snapshot_index
         save_table_npz(
             name,
-            contacts=(CONTACT_COLUMNS, rows),
+            contacts=(SNAPSHOT_CONTACT_COLUMNS, rows),
             bodies=(BODY_COLUMNS, bodies),
             walls=(WALL_COLUMNS, [[x0, forces[0]], [x1, forces[1]], [y0, forces[2]], [y1, forces[3]]]),
             meta=(
@@ -830,7 +832,7 @@ class Biaxial:
                     )
                 )
                 sys.stderr.flush()
-                sys.exit(checkpoint.RESUMABLE)
+                sys.exit(RESUMABLE)
 
     #: Controller attributes a checkpoint holds (beside the scene and the series).
     STATE = (

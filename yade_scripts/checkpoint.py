@@ -21,8 +21,6 @@ import time
 FOLDER = "checkpoints"
 STATE = "state.json"
 KEEP = 2
-#: Exit code of an engine that checkpointed on a signal and stopped: unfinished, resumable.
-RESUMABLE = 4
 
 
 def digest(path):
