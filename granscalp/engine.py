@@ -32,9 +32,29 @@ PACKAGES = {"double": "yade", "longdouble": "yade", "float128": "yade", "mpfr150
 #: ``granscalp.yade_scripts`` (pyproject's package-dir), so found through that package wherever it is.
 SCRIPT_DIR = Path(os.environ.get("GRANSCALP_SCRIPTS", Path(yade_scripts.__file__).resolve().parent))
 SCRIPT_NAME = "biaxial.py"
-#: Every file the engine runs (copied into each run folder): the script, the statistics and the export
-#: column names it imports.
-SCRIPT_FILES = (SCRIPT_NAME, "steady.py", "contract.py", "checkpoint.py", "kinematics.py")
+#: Every file the engine runs (copied into each run folder and hashed): the script and the parts it imports.
+SCRIPT_FILES = (
+    SCRIPT_NAME,
+    "sequence.py",
+    "controller.py",
+    "boundary.py",
+    "recorder.py",
+    "guards.py",
+    "stop_rule.py",
+    "checkpointer.py",
+    "schedule.py",
+    "run_state.py",
+    "compaction.py",
+    "packing.py",
+    "assembly.py",
+    "placement.py",
+    "report.py",
+    "files.py",
+    "steady.py",
+    "contract.py",
+    "checkpoint.py",
+    "kinematics.py",
+)
 
 
 def script_path() -> Path:
