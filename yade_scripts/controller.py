@@ -146,9 +146,10 @@ class Controller:
             raise RuntimeError("%s stage, step %d: %s" % (self.stage, O.iter, self.failure))
 
     # ----------------------------------------------------------------- guards
-    def guard(self, found):
+    def guard(self, found, check="periodic"):
         """Stop the process if a guard tripped (``found``: (name, values) or None): ``guard.json`` holds the
-        diagnostic, the dense series what led to it; exit code UNSTABLE (the host marks the run unstable)."""
+        diagnostic (``check``: "periodic" or "stage_end"), the dense series what led to it; exit code UNSTABLE
+        (the host marks the run unstable)."""
         if found is None:
             return
         name, values = found
@@ -159,6 +160,7 @@ class Controller:
             "strain": self.axial_strain(),
             "time": O.time,
             "values": values,
+            "check": check,
         }
         write_json_atomic(GUARD_FILE, diagnostic)
         self.recorder.write_history()  # what led to it
@@ -178,7 +180,7 @@ class Controller:
             forces, checked = self.boundary.wall_forces(), False
         checks = self.schedule.runs("guards")
         self.schedule.count(END_GUARDS)
-        self.guard(self.guards.check(self.stage, forces, final=True, checks=checks, repeat=checked))
+        self.guard(self.guards.check(self.stage, forces, final=True, checks=checks, repeat=checked), "stage_end")
 
     # ----------------------------------------------------------------- progress
     def progress(self, force=False):
