@@ -1,7 +1,7 @@
 """Refusals: runs that must not start, each with the reason a researcher can act on.
 
-The guards that watch a running engine live in ``yade_scripts/biaxial.py``
-(``check_guards``); their thresholds come from the ``guards`` config section.
+The guards that watch a running engine live in ``yade_scripts/guards.py`` (run periodically and at
+every stage's end by ``yade_scripts/controller.py``); their thresholds come from the ``guards`` config section.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Scenes assembled from declared effects, and the key of a run's preparation.
 
 :func:`assemble` turns a run's parameters into a scene description, plain
-data that ``yade_scripts/biaxial.py`` instantiates class by class (from an
+data that the engine (``yade_scripts/assembly.py``) instantiates class by class (from an
 allow-list): the materials, the interaction functors and the engines that the
 declared effects need, and none for the effects absent.
 
