@@ -1,8 +1,9 @@
-"""Executing runs: the local backend (``jobs`` engine processes at a time) and a single run.
+"""Executing runs: ``jobs`` engine processes at a time on this machine, and a single run (a Slurm task).
 
 The launcher only executes; expanding the sweep is ``sweep``'s job, choosing
-what to run is ``state.plan``'s, showing progress is the reporter's (given by
-the CLI).  While an engine runs, its run lock is held, so no other process
+what to run is ``plan``'s, running a campaign (lock, rounds, summary) is
+``execute``'s, showing progress is the reporter's (given by the local
+backend).  While an engine runs, its run lock is held, so no other process
 (a second sweep, a Slurm task) can start the same run.
 """
 
@@ -13,19 +14,16 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 from . import campaign, engine, state
 from .errors import GranscalpError
+from .progress import Reporter, Silent
+from .state import RunState
 from .sweep import RunSpec
 from .yade_scripts import checkpoint, contract
 
-
-class Reporter(Protocol):
-    def started(self, total: int, skipped: int) -> None: ...
-    def run_update(self, run_id: str, progress: dict) -> None: ...
-    def run_done(self, run_id: str, status: dict) -> None: ...
-    def close(self) -> None: ...
+#: Why a run was not started: its run lock is held.
+HELD = "another process holds this run"
 
 
 @dataclass
@@ -57,12 +55,12 @@ def start_run(spec: RunSpec, out: Path) -> Job | None:
         raise
     attempts = state.read_status(run_dir).get("attempts", 0) + 1
     state.write_status(
-        run_dir, status="running", started=time.time(), command=command, pid=process.pid, attempts=attempts
+        run_dir, status=RunState.RUNNING, started=time.time(), command=command, pid=process.pid, attempts=attempts
     )
     return Job(spec, run_dir, process, lock, build)
 
 
-def _failed(job: Job, status: str, reason: str, code: int | None, elapsed: float, **extra) -> dict:
+def _failed(job: Job, status: RunState, reason: str, code: int | None, elapsed: float, **extra) -> dict:
     return state.write_status(
         job.run_dir,
         status=status,
@@ -82,7 +80,7 @@ def timed_out(job: Job, timeout_s: float | None) -> dict | None:
         return None
     engine.stop(job.process)
     try:
-        return _failed(job, "failed", f"timeout after {timeout_s:g} s (execution.timeout_s)", None, elapsed)
+        return _failed(job, RunState.FAILED, f"timeout after {timeout_s:g} s (execution.timeout_s)", None, elapsed)
     finally:
         job.lock.release()
 
@@ -92,7 +90,7 @@ def conclude(job: Job, code: int) -> dict:
     elapsed = time.time() - job.t0
     try:
         if code < 0:
-            return _failed(job, "interrupted", f"engine killed by signal {-code}", code, elapsed)
+            return _failed(job, RunState.INTERRUPTED, f"engine killed by signal {-code}", code, elapsed)
         if code == contract.RESUMABLE:
             prog = engine.read_progress(job.run_dir)
             at, stage = prog.get("axial_strain", float("nan")), prog.get("stage", "?")
@@ -100,24 +98,24 @@ def conclude(job: Job, code: int) -> dict:
                 reason = f"stopped by a signal in {stage} at axial strain {at:.4f}, checkpointed; resumes from there"
             else:
                 reason = f"stopped by a signal in {stage}, before any checkpoint; starts again"
-            return _failed(job, "interrupted", reason, code, elapsed)
+            return _failed(job, RunState.INTERRUPTED, reason, code, elapsed)
         if code == contract.UNSTABLE and (job.run_dir / contract.GUARD_FILE).is_file():
             diagnostic = campaign.finalize_unstable(job.run_dir, job.spec, elapsed)
             reason = (
                 f"guard {diagnostic['guard']} tripped in {diagnostic['stage']} at step {diagnostic['step']} "
                 f"(axial strain {diagnostic['strain']:.4f}): {diagnostic['values']}"
             )
-            return _failed(job, "unstable", reason, code, elapsed, guard=diagnostic)
+            return _failed(job, RunState.UNSTABLE, reason, code, elapsed, guard=diagnostic)
         if code != 0:
-            return _failed(job, "failed", f"engine exited with code {code}", code, elapsed)
+            return _failed(job, RunState.FAILED, f"engine exited with code {code}", code, elapsed)
         t_finalize = time.perf_counter()
         try:
             summary = campaign.finalize_run(job.run_dir, job.spec, job.build, elapsed)
         except (GranscalpError, OSError, ValueError, KeyError) as exc:
-            return _failed(job, "failed", f"post-processing failed: {exc}", code, elapsed)
+            return _failed(job, RunState.FAILED, f"post-processing failed: {exc}", code, elapsed)
         return state.write_status(
             job.run_dir,
-            status="completed",
+            status=RunState.COMPLETED,
             exit_code=0,
             wall_time_s=elapsed,
             # The host's share after the engine: parse the exports, reduce them, write result.h5 (s).
@@ -132,7 +130,7 @@ def abandon(job: Job, reason: str) -> dict:
     """Stop a job's engine and mark the run interrupted (it restarts on the next sweep)."""
     engine.stop(job.process)
     try:
-        return _failed(job, "interrupted", reason, job.process.poll(), time.time() - job.t0)
+        return _failed(job, RunState.INTERRUPTED, reason, job.process.poll(), time.time() - job.t0)
     finally:
         job.lock.release()
 
@@ -155,7 +153,7 @@ def run_local(
                 spec = queue.popleft()
                 job = start_run(spec, out)
                 if job is None:
-                    final[spec.run_id] = {"status": "running", "reason": "another process holds this run"}
+                    final[spec.run_id] = {"status": RunState.RUNNING, "reason": HELD}
                     reporter.run_done(spec.run_id, final[spec.run_id])
                     continue
                 active[spec.run_id] = job
@@ -178,25 +176,12 @@ def run_local(
     return final
 
 
-class _Silent:
-    """A reporter that shows nothing (``run_alone``)."""
-
-    def started(self, total: int, skipped: int) -> None:
-        pass
-
-    def run_update(self, run_id: str, progress: dict) -> None:
-        pass
-
-    def run_done(self, run_id: str, status: dict) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
 def run_alone(spec: RunSpec, out: Path) -> dict:
-    """Run one planned run by itself, showing nothing (a measurement: calibration, benchmarks); its final state."""
-    return run_local([spec], out, 1, _Silent())[spec.run_id]
+    """Run one planned run by itself, showing nothing, outside any plan or campaign lock; its final state.
+
+    Superseded by :func:`granscalp.execute.run_planned` (the plan, the lock and the summary as for a sweep).
+    """
+    return run_local([spec], out, 1, Silent())[spec.run_id]
 
 
 def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | None = None) -> dict:
@@ -205,11 +190,11 @@ def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | 
     SIGUSR1, or the clock reaching ``stop_at`` (s since the epoch: the task's own deadline), makes the
     engine checkpoint and stop, resumable (exit code ``contract.RESUMABLE``).
     """
-    if state.effective_state(Path(out) / spec.run_id) == "completed":
+    if state.effective_state(Path(out) / spec.run_id) == RunState.COMPLETED:
         return state.read_status(Path(out) / spec.run_id)
     job = start_run(spec, out)
     if job is None:
-        return {"status": "running", "reason": "another process holds this run"}
+        return {"status": RunState.RUNNING, "reason": HELD}
     # A scheduler's warning before the time limit: the engine checkpoints and stops (resumable).
     signal.signal(signal.SIGUSR1, lambda signum, frame: engine.signal_group(job.process, signal.SIGUSR1))
     try:

@@ -19,7 +19,7 @@ import pandas as pd
 from scipy import stats
 
 from . import campaign, grading, summary
-from .state import write_atomic
+from .state import RunState, write_atomic
 from .sweep import label_value, point_key
 from .yade_scripts import steady
 
@@ -86,7 +86,7 @@ def build(out: Path) -> pd.DataFrame:
             "curve": grading.curve_name(sample),
             **swept,
         }
-    done = runs[(runs["status"] == "completed") & runs["run_id"].isin(keys)]
+    done = runs[(runs["status"] == RunState.COMPLETED) & runs["run_id"].isin(keys)]
     table = aggregate(done, done["run_id"].map(keys), labels)
     target = (doc.get("sweep") or {}).get("target_ci")
     if target is not None and len(table):

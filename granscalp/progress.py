@@ -1,13 +1,37 @@
-"""Progress display of a campaign: a live rich display on a terminal, plain lines otherwise."""
+"""Progress display of a campaign: a live rich display on a terminal, plain lines otherwise, or nothing."""
 
 from __future__ import annotations
 
 import sys
 import time
+from typing import Protocol
 
-from rich.console import Console, Group
-from rich.live import Live
-from rich.table import Table
+from .state import RunState
+
+
+class Reporter(Protocol):
+    """What the local backend tells about the runs it executes."""
+
+    def started(self, total: int, skipped: int) -> None: ...
+    def run_update(self, run_id: str, progress: dict) -> None: ...
+    def run_done(self, run_id: str, status: dict) -> None: ...
+    def close(self) -> None: ...
+
+
+class Silent:
+    """A reporter that shows nothing (a measurement: calibration, benchmarks)."""
+
+    def started(self, total: int, skipped: int) -> None:
+        pass
+
+    def run_update(self, run_id: str, progress: dict) -> None:
+        pass
+
+    def run_done(self, run_id: str, status: dict) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
 
 
 def _eta(t0: float, done: int, remaining: int) -> str:
@@ -64,7 +88,7 @@ class PlainReporter(_Counts):
             )
 
     def run_done(self, run_id: str, status: dict) -> None:
-        if status["status"] == "completed":
+        if status["status"] == RunState.COMPLETED:
             self.done += 1
             self._print(f"  {run_id}: completed in {status['wall_time_s']:.0f} s, (q/p)* = {status['qp_star']:.3f}")
         else:
@@ -80,12 +104,18 @@ class LiveReporter(_Counts):
     """A live table: campaign counts and ETA, and each running run's stage and strain."""
 
     def __init__(self) -> None:
+        from rich.console import Console
+        from rich.live import Live
+
         super().__init__()
         self.console = Console(stderr=True)
         self.live = Live(console=self.console, refresh_per_second=2, transient=False)
         self.live.start()
 
-    def _render(self) -> Group:
+    def _render(self):
+        from rich.console import Group
+        from rich.table import Table
+
         table = Table(show_header=True, header_style="bold")
         for col in ("run", "stage", "step", "axial strain"):
             table.add_column(col)
@@ -106,7 +136,7 @@ class LiveReporter(_Counts):
 
     def run_done(self, run_id: str, status: dict) -> None:
         self.running.pop(run_id, None)
-        if status["status"] == "completed":
+        if status["status"] == RunState.COMPLETED:
             self.done += 1
             self.console.print(f"{run_id}: completed, (q/p)* = {status['qp_star']:.3f}")
         else:

@@ -19,9 +19,10 @@ import math
 from collections.abc import Mapping
 
 from .points import half_width
+from .state import RunState
 
 #: States after which a run adds nothing more to its point.
-FINISHED = ("completed", "failed", "unstable", "refused")
+FINISHED = (RunState.COMPLETED, RunState.FAILED, RunState.UNSTABLE, RunState.REFUSED)
 
 
 def seeds_needed(sd: float, target: float, cap: int) -> int:
@@ -87,7 +88,7 @@ def survey(out) -> dict[str, dict]:
         entry["planned"] += 1
         row = table.loc[run["run_id"]]
         entry["finished"] += row["status"] in FINISHED
-        if row["status"] == "completed" and math.isfinite(row["qp_star"]):
+        if row["status"] == RunState.COMPLETED and math.isfinite(row["qp_star"]):
             entry["values"].append(float(row["qp_star"]))
     return found
 

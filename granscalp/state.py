@@ -15,7 +15,10 @@ unstable       a numerical guard stopped it (see the diagnostic)
 refused        not started: a hard case outside what the model supports (the reason says why)
 incomplete     flagged completed, but its product is missing or unreadable
 stale          a run folder no longer in the campaign's sweep: kept, never deleted
+queued         (shown by ``granscalp status`` only) submitted to Slurm and waiting, or requeued
 =============  ===============================================================
+
+:class:`RunState` names them; ``status.json`` holds their values (plain strings).
 
 A "running" status whose run lock nobody holds is an interrupted run (its
 process died without saying so).  Locks are ``flock`` locks: the kernel drops
@@ -30,6 +33,7 @@ import os
 import socket
 import time
 from contextlib import contextmanager
+from enum import Enum
 from pathlib import Path
 
 from . import store
@@ -39,7 +43,33 @@ from .yade_scripts import contract
 STATUS_FILE = "status.json"
 RESULT_FILE = "result.h5"
 LOCK_FILE = ".lock"
-RESTARTABLE = ("pending", "interrupted", "incomplete", "refused")  # refusals are checked again at every sweep
+
+
+class RunState(str, Enum):
+    """A run's state (the module table); a ``str``, so it is written to and compared with ``status.json``'s
+    strings as they are."""
+
+    PENDING = "pending"
+    RUNNING = "running"
+    COMPLETED = "completed"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
+    UNSTABLE = "unstable"
+    REFUSED = "refused"
+    INCOMPLETE = "incomplete"
+    STALE = "stale"
+    QUEUED = "queued"
+
+    __str__ = str.__str__
+    __format__ = str.__format__
+
+
+#: States a sweep starts (again); refusals are checked again at every sweep.
+RESTARTABLE = (RunState.PENDING, RunState.INTERRUPTED, RunState.INCOMPLETE, RunState.REFUSED)
+#: States a sweep starts again only with ``--retry-failed`` (at most ``execution.max_attempts`` starts).
+RETRIED = (RunState.FAILED, RunState.UNSTABLE)
+#: Why a plan leaves a failed run alone with ``--retry-failed``: it has had its ``max_attempts`` starts.
+EXHAUSTED = "exhausted"
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -56,7 +86,7 @@ def read_status(run_dir: Path) -> dict:
     try:
         return json.loads((Path(run_dir) / STATUS_FILE).read_text())
     except (OSError, ValueError):
-        return {"status": "pending"}
+        return {"status": RunState.PENDING.value}
 
 
 def write_status(run_dir: Path, **fields) -> dict:
@@ -143,39 +173,46 @@ def run_is_active(run_dir: Path) -> bool:
     return False
 
 
-def effective_state(run_dir: Path) -> str:
+def effective_state(run_dir: Path) -> RunState:
     """The state as the files show it now (see the module table)."""
     run_dir = Path(run_dir)
-    stored = read_status(run_dir).get("status", "pending")
-    if stored == "completed":
-        return "completed" if product_ok(run_dir) else "incomplete"
-    if stored == "running" and not run_is_active(run_dir):
-        return "interrupted"
+    stored = RunState(read_status(run_dir).get("status", RunState.PENDING))
+    if stored == RunState.COMPLETED:
+        return RunState.COMPLETED if product_ok(run_dir) else RunState.INCOMPLETE
+    if stored == RunState.RUNNING and not run_is_active(run_dir):
+        return RunState.INTERRUPTED
     return stored
 
 
-def plan(run_ids: list[str], out: Path, retry_failed: bool, max_attempts: int) -> tuple[list[str], dict[str, str]]:
+def plan(
+    run_ids: list[str], out: Path, retry_failed: bool, max_attempts: int, rerun: bool = False
+) -> tuple[list[str], dict[str, str]]:
     """Which runs a sweep starts, and why each other one is left alone.
+
+    Parameters
+    ----------
+    rerun
+        Start every run, whatever its state (a measurement: calibration, benchmarks).
 
     Returns
     -------
     todo
         Run ids to start, in the given order.
     skipped
-        Run id -> its state ('completed', 'running', 'failed', 'unstable', 'exhausted').
+        Run id -> its state (completed, running, failed, unstable) or ``EXHAUSTED``.
     """
     todo, skipped = [], {}
     for run_id in run_ids:
         run_dir = Path(out) / run_id
         state = effective_state(run_dir)
         attempts = read_status(run_dir).get("attempts", 0)
-        if state in RESTARTABLE:
+        if rerun or state in RESTARTABLE:
             todo.append(run_id)
-        elif state in ("failed", "unstable") and retry_failed:
+        elif state in RETRIED and retry_failed:
             if attempts < max_attempts:
                 todo.append(run_id)
             else:
-                skipped[run_id] = "exhausted"
+                skipped[run_id] = EXHAUSTED
         else:
             skipped[run_id] = state
     return todo, skipped

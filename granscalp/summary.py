@@ -89,7 +89,7 @@ def _row(run_dir: Path, params: dict, swept: dict, stale: bool) -> dict:
         "curve": grading.curve_name(sample),
         "n_particles": sample["n_particles"],
         "seed": sample["seed"],
-        "status": "stale" if stale else state.effective_state(run_dir),
+        "status": state.RunState.STALE if stale else state.effective_state(run_dir),
     }
     for key, value in swept.items():
         if not key.startswith("sample.") or key.split(".")[1] not in ("size_span", "shape_a", "shape_b"):
