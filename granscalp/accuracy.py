@@ -1,7 +1,8 @@
 """The accuracy-cost study: what each numerical knob buys in (q/p)* and what it costs in CPU time.
 
 Around a reference setting (the base config), ``accuracy.knobs`` varies one knob at a time; the runs are an
-ordinary campaign (``sweep``).  This module reduces the finished campaign:
+ordinary campaign (``sweep``), their rows made here (:func:`expand_knobs`, called by ``config``).  This
+module reduces the finished campaign:
 
 * per setting (grid point x knob x value): CPU seconds per run (shear stage, and total with the compaction
   of the packing it used, shared or not), the point's (q/p)* with its 95 % interval over seeds (``points``),
@@ -25,6 +26,7 @@ ordinary campaign (``sweep``).  This module reduces the finished campaign:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -32,7 +34,8 @@ import numpy as np
 import pandas as pd
 
 from . import campaign, points, replicates, state, store
-from .config import Config
+from .config import POSITIVE, Accuracy, Config, Sweep, check_sweep
+from .errors import ConfigError
 from .sweep import point_key
 from .yade_scripts import kinematics
 
@@ -64,6 +67,61 @@ SHOWN = (
 )
 #: Seeds at most in a priced setting (beyond it a setting is called out of reach).
 MAX_PRICED_SEEDS = 1000
+
+
+def expand_knobs(sections: dict, sweep: Sweep) -> tuple[Accuracy, Sweep]:
+    """The study's runs: ``accuracy.knobs`` checked, and the ``sweep.zip`` they make (``config.from_dict``).
+
+    Parameters
+    ----------
+    sections
+        The config's validated sections by name (``accuracy`` and the run sections: the base values).
+    sweep
+        ``sweep`` as read (no zip of its own).
+
+    Returns
+    -------
+    accuracy, sweep
+        The section with its knobs keyed by dotted path, and the sweep with the zip of the knobs' rows.
+    """
+    knobs = knob_rows(sections["accuracy"], sections)
+    accuracy = dataclasses.replace(sections["accuracy"], knobs=knobs)
+    return accuracy, dataclasses.replace(sweep, zip=zip_of(knobs, sections))
+
+
+def knob_rows(accuracy: Accuracy, sections: dict) -> dict[str, list]:
+    """``accuracy.knobs`` checked: dotted key -> values, each holding the base value (the reference)."""
+    knobs = accuracy.knobs
+    if not isinstance(knobs, dict) or not knobs:
+        raise ConfigError(f"accuracy.knobs: expected a mapping of parameter -> list of values, got {knobs!r}")
+    tolerances = accuracy.tolerances
+    if not isinstance(tolerances, (list, tuple)) or not tolerances:
+        raise ConfigError(f"accuracy.tolerances: expected a non-empty list of numbers > 0, got {tolerances!r}")
+    for i, tol in enumerate(tolerances):
+        POSITIVE(tol, f"accuracy.tolerances[{i}]")
+    for key, values in knobs.items():
+        if not isinstance(values, list) or len(values) < 2:
+            raise ConfigError(f"accuracy.knobs.{key}: expected a list of at least 2 values, got {values!r}")
+    try:
+        checked = check_sweep(knobs, "knobs")
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("sweep.knobs", "accuracy.knobs")) from None
+    for (key, values), dotted in zip(knobs.items(), checked):
+        section, name = dotted.split(".")
+        base = getattr(sections[section], name)
+        if base not in checked[dotted]:
+            raise ConfigError(
+                f"accuracy.knobs.{key}: expected the base value {base!r} ({dotted}) among the values "
+                f"(the reference setting), got {values!r}"
+            )
+    return checked
+
+
+def zip_of(knobs: dict[str, list], sections: dict) -> dict[str, list]:
+    """``sweep.zip`` of the accuracy study: the reference row, then one row per other value of each knob."""
+    base = {dotted: getattr(sections[dotted.split(".")[0]], dotted.split(".")[1]) for dotted in knobs}
+    rows = [dict(base)] + [{**base, key: v} for key, values in knobs.items() for v in values if v != base[key]]
+    return {key: [row[key] for row in rows] for key in knobs}
 
 
 def setting_of(params: dict, knobs: dict[str, list], base: dict[str, object]) -> tuple[str, object]:

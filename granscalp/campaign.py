@@ -24,11 +24,12 @@ import numpy as np
 import yaml
 
 from . import __version__, engine, grading, psd, reduce, scene, state, store, sweep
-from .config import Analysis, Config, Execution, Guards, from_dict, normal_stiffness
+from .config import Analysis, Config, Execution, Guards, from_dict
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, params_hash
 from .yade_scripts import checkpoint, contract, steady
+from .yade_scripts.kinematics import normal_stiffness
 
 
 def out_dir(cfg: Config, override: str | None = None) -> Path:
@@ -132,7 +133,7 @@ def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:
     usable one (and cleans up when none is).  An unstable run starts again from nothing.
     """
     resumable = run_dir.is_dir() and bool(checkpoint.sequence(str(run_dir)))
-    if resumable and state.read_status(run_dir).get("status") == "unstable":
+    if resumable and state.read_status(run_dir).get("status") == state.RunState.UNSTABLE:
         shutil.rmtree(run_dir / checkpoint.FOLDER, ignore_errors=True)
         resumable = False
     if run_dir.exists():

@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
+from .yade_scripts.kinematics import uses_6d_law
 
 BUILDS = ("double", "longdouble", "float128", "mpfr150")
 
@@ -171,6 +172,11 @@ class CurveFile:
 
 def _f(default: Any, check: Any, doc: str) -> Any:
     return field(default=default, metadata={"check": check, "doc": doc})
+
+
+def defaults(cls: type) -> dict[str, Any]:
+    """A section's default values by field name: the one place they are stated (``defaults(Sample)["seed"]``)."""
+    return {f.name: f.default for f in dataclasses.fields(cls)}
 
 
 POSITIVE = Number(lo=0.0, lo_open=True)
@@ -608,11 +614,11 @@ def _from_dict(raw: dict, source: str, default_name: str) -> Config:
     if sections["accuracy"].knobs is not None:
         if sweep.zip is not None:
             raise ConfigError("sweep.zip: expected nothing with accuracy.knobs (the knobs make the zip), got a zip")
-        knobs = _knob_rows(sections["accuracy"], sections)
-        sections["accuracy"] = dataclasses.replace(sections["accuracy"], knobs=knobs)
-        sweep = dataclasses.replace(sweep, zip=_zip_of(knobs, sections))
-    zipped = _check_sweep(sweep.zip, "zip") if sweep.zip is not None else {}
-    grid = _check_sweep(sweep.grid, "grid") if sweep.grid or not zipped else {}
+        from .accuracy import expand_knobs  # the study's runs: the accuracy module's
+
+        sections["accuracy"], sweep = expand_knobs(sections, sweep)
+    zipped = check_sweep(sweep.zip, "zip") if sweep.zip is not None else {}
+    grid = check_sweep(sweep.grid, "grid") if sweep.grid or not zipped else {}
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         raise ConfigError(f"sweep.zip: expected lists of equal length, got lengths {sorted(lengths)}")
@@ -622,41 +628,6 @@ def _from_dict(raw: dict, source: str, default_name: str) -> Config:
     cfg = Config(**sections, source=source)
     _check_consistency(cfg)
     return cfg
-
-
-def _knob_rows(accuracy: Accuracy, sections: dict) -> dict[str, list]:
-    """``accuracy.knobs`` checked: dotted key -> values, each holding the base value (the reference)."""
-    knobs = accuracy.knobs
-    if not isinstance(knobs, dict) or not knobs:
-        raise ConfigError(f"accuracy.knobs: expected a mapping of parameter -> list of values, got {knobs!r}")
-    tolerances = accuracy.tolerances
-    if not isinstance(tolerances, (list, tuple)) or not tolerances:
-        raise ConfigError(f"accuracy.tolerances: expected a non-empty list of numbers > 0, got {tolerances!r}")
-    for i, tol in enumerate(tolerances):
-        POSITIVE(tol, f"accuracy.tolerances[{i}]")
-    for key, values in knobs.items():
-        if not isinstance(values, list) or len(values) < 2:
-            raise ConfigError(f"accuracy.knobs.{key}: expected a list of at least 2 values, got {values!r}")
-    try:
-        checked = _check_sweep(knobs, "knobs")
-    except ConfigError as exc:
-        raise ConfigError(str(exc).replace("sweep.knobs", "accuracy.knobs")) from None
-    for (key, values), dotted in zip(knobs.items(), checked):
-        section, name = dotted.split(".")
-        base = getattr(sections[section], name)
-        if base not in checked[dotted]:
-            raise ConfigError(
-                f"accuracy.knobs.{key}: expected the base value {base!r} ({dotted}) among the values "
-                f"(the reference setting), got {values!r}"
-            )
-    return checked
-
-
-def _zip_of(knobs: dict[str, list], sections: dict) -> dict[str, list]:
-    """``sweep.zip`` of the accuracy study: the reference row, then one row per other value of each knob."""
-    base = {dotted: getattr(sections[dotted.split(".")[0]], dotted.split(".")[1]) for dotted in knobs}
-    rows = [dict(base)] + [{**base, key: v} for key, values in knobs.items() for v in values if v != base[key]]
-    return {key: [row[key] for row in rows] for key in knobs}
 
 
 def resolve_key(key: str, where: str = "grid") -> str:
@@ -672,7 +643,7 @@ def resolve_key(key: str, where: str = "grid") -> str:
     return dotted
 
 
-def _check_sweep(grid: Any, where: str) -> dict[str, list]:
+def check_sweep(grid: Any, where: str) -> dict[str, list]:
     """Validate ``sweep.<where>``; return it keyed by dotted paths with checked values."""
     if not isinstance(grid, dict) or not grid:
         raise ConfigError(f"sweep.{where}: expected a non-empty mapping of parameter -> list of values, got {grid!r}")
@@ -692,18 +663,6 @@ def _check_sweep(grid: Any, where: str) -> dict[str, list]:
             raise ConfigError(f"sweep.{where}.{key}: expected distinct values, got {values!r}")
         normalized[dotted] = checked
     return normalized
-
-
-def normal_stiffness(params: dict) -> float:
-    """kn = stiffness_level p t (N/m) of a run's parameters: the one definition (the engine reads it from here)."""
-    return (
-        params["material"]["stiffness_level"] * params["loading"]["confining_pressure"] * params["sample"]["thickness"]
-    )
-
-
-def uses_6d_law(effects: dict) -> bool:
-    """Whether the effects need YADE's CohFrict law (rolling resistance or cohesion present)."""
-    return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
 
 
 def _effect_rows(cfg: Config) -> list[dict]:

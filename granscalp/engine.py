@@ -107,14 +107,15 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
     command = [build.interpreter, SCRIPT_NAME, contract.PARAMS_FILE]
     (run_dir / "run.sh").write_text(
         "#!/bin/sh\n# Reproduces this run by hand (YADE as a module: no console, no server).\n"
-        f'cd "$(dirname "$0")" && OMP_NUM_THREADS={int(data["engine"].get("threads", 1))} exec {shlex.join(command)}\n'
+        f'cd "$(dirname "$0")" && OMP_NUM_THREADS={int(data["engine"]["threads"])} exec {shlex.join(command)}\n'
     )
     (run_dir / "run.sh").chmod(0o755)
     return command
 
 
-def start(run_dir: Path, command: list[str], threads: int = 1) -> subprocess.Popen:
-    """Start the engine process in ``run_dir``, output to ``engine.log``."""
+def start(run_dir: Path, command: list[str], threads: int) -> subprocess.Popen:
+    """Start the engine process in ``run_dir`` with ``threads`` OpenMP threads (``engine.threads``), output to
+    ``engine.log``."""
     env = dict(
         os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1", GRANSCALP_PARENT_PID=str(os.getpid())
     )

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import normal_stiffness
 from .errors import EngineError
 from .grading import COMPACTED_SOLID_FRACTION
 from .yade_scripts import contract, kinematics
+from .yade_scripts.kinematics import normal_stiffness
 
 DEFAULT = Path(__file__).with_name("calibration.json")
 

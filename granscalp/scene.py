@@ -30,8 +30,8 @@ from __future__ import annotations
 import json
 import math
 
-from .config import normal_stiffness, uses_6d_law
 from .sweep import params_hash
+from .yade_scripts.kinematics import normal_stiffness, uses_6d_law
 
 #: Parameters that only the shear stage reads, or that do not change the physics (``engine.threads``: a
 #: packing compacted with any number of threads serves every thread count): sweeping them reuses the packing.

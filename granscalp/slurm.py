@@ -9,6 +9,7 @@ job name and log path go to ``sbatch`` as separate arguments (no shell).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shlex
 import shutil
@@ -17,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from . import config
 from .errors import CampaignError
 from .state import write_atomic
 from .yade_scripts.contract import RESUMABLE
@@ -42,15 +44,27 @@ def time_limit_s(text: str) -> int:
     return ((int(days) * 24 + hours) * 60 + minutes) * 60 + seconds
 
 
+def resources_of(section: config.Slurm) -> dict:
+    """The job array's resources from the config's ``slurm`` section (every key but the job name)."""
+    found = dataclasses.asdict(section)
+    del found["job_name"]
+    return found
+
+
 def script(out: Path, tasks_file: Path, n_tasks: int, resources: dict, python: str | None = None) -> str:
-    """The job-array script for ``n_tasks`` runs listed one per line in ``tasks_file``."""
+    """The job-array script for ``n_tasks`` runs listed one per line in ``tasks_file``.
+
+    ``resources`` holds keys of the ``slurm`` section (:func:`resources_of`); a key it lacks takes the section's
+    default.
+    """
     python = python or sys.executable
+    resources = {**config.defaults(config.Slurm), **resources}
     lines = ["#!/bin/bash", f"#SBATCH --array=0-{n_tasks - 1}%{resources['max_concurrent']}"]
     for key in ("partition", "time", "mem", "cpus_per_task"):
         value = resources.get(key)
         if value is not None:
             lines.append(f"#SBATCH --{key.replace('_', '-')}={value}")
-    stop = time_limit_s(resources["time"]) - int(resources.get("signal_seconds", 120))
+    stop = time_limit_s(resources["time"]) - int(resources["signal_seconds"])
     lines += [
         "#SBATCH --requeue",
         "#SBATCH --open-mode=append",
@@ -68,7 +82,7 @@ def script(out: Path, tasks_file: Path, n_tasks: int, resources: dict, python: s
         # wait returns early when a trapped signal arrives: wait again until the run itself has ended.
         "while true; do wait $CHILD; CODE=$?; kill -0 $CHILD 2>/dev/null || break; done",
         f'if [ $CODE -eq {RESUMABLE} ] && [ -z "$STOPPED_BY" ]; then',
-        f'  if [ "${{SLURM_RESTART_COUNT:-0}}" -lt {int(resources.get("max_requeues", 10))} ]; then',
+        f'  if [ "${{SLURM_RESTART_COUNT:-0}}" -lt {int(resources["max_requeues"])} ]; then',
         '    echo "granscalp: $RUN_ID checkpointed near its time limit; requeued (${SLURM_RESTART_COUNT:-0})"',
         '    scontrol requeue "$SLURM_JOB_ID"',
         "  else",

@@ -35,3 +35,16 @@ def inertial_number(rate, diameter, density, pressure):
 def timestep(factor, smallest_mass, kn):
     """Time step (s) c sqrt(m_min / kn) of factor c, the smallest disk's mass (kg) and kn (N/m)."""
     return float(factor) * math.sqrt(float(smallest_mass) / float(kn))
+
+
+def normal_stiffness(params):
+    """kn = stiffness_level p t (N/m) of a run's parameters (nested dicts): the one definition (the host writes
+    it into the engine's input)."""
+    return (
+        params["material"]["stiffness_level"] * params["loading"]["confining_pressure"] * params["sample"]["thickness"]
+    )
+
+
+def uses_6d_law(effects):
+    """Whether a run's effects (a dict) need YADE's CohFrict law: rolling resistance or cohesion present."""
+    return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
