@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 import click
-import numpy as np
 import pandas as pd
 
 from . import (
@@ -31,6 +30,7 @@ from . import (
     psd,
     slurm,
     state,
+    status,
     store,
     summary,
     sweep,
@@ -265,66 +265,6 @@ def _submit_slurm(cfg: config.Config, folder: Path, todo_ids: list[str]) -> None
     )
 
 
-def _completed_facts(run_dir: Path) -> tuple[float, str]:
-    """A completed run's final axial strain, and its flags ('drifting' when q/p still trends over the window)."""
-    summary_ = store.read_attrs(run_dir / state.RESULT_FILE).get("summary", {})
-    strain = summary_.get("strain_reached")
-    return (np.nan if strain is None else float(strain)), ("drifting" if summary_.get("qp_drifting") else "")
-
-
-def _checkpoint_facts(run_dir: Path, current: str) -> dict:
-    """The stage, strain and age (s) of an unfinished run's newest usable checkpoint (NaN without one)."""
-    import time
-
-    from .yade_scripts import checkpoint
-
-    found = checkpoint.latest(str(run_dir), verify=False)[1] if current != "completed" else None
-    return {
-        "checkpoint_stage": found.get("stage", "") if found else "",
-        "checkpoint_strain": found["strain"] if found else np.nan,
-        "checkpoint_age_s": time.time() - found["written"] if found else np.nan,
-    }
-
-
-def _status_rows(folder: Path) -> tuple[list[dict], dict]:
-    doc = campaign.read_resolved(folder)
-    ids = [run["run_id"] for run in doc["runs"]]
-    stale = state.stale_runs(folder, set(ids))
-    tasks = slurm.task_of(folder)
-    queue = slurm.scheduler_states(folder) if tasks else {}
-    rows, details = [], {}
-    for run_id in ids + stale:
-        run_dir = folder / run_id
-        st = state.read_status(run_dir)
-        current = "stale" if run_id in stale else state.effective_state(run_dir)
-        prog = engine.read_progress(run_dir) if current == "running" else {}
-        strain, flags = _completed_facts(run_dir) if current == "completed" else (prog.get("axial_strain", np.nan), "")
-        task = tasks.get(run_id, {})
-        row = {
-            "run_id": run_id,
-            "status": current,
-            "stage": prog.get("stage", ""),
-            "axial_strain": strain,
-            "attempts": st.get("attempts", 0),
-            "exit_code": st.get("exit_code"),
-            "reason": st.get("reason", ""),
-            "wall_time_s": st.get("wall_time_s", np.nan),
-            "flags": flags,
-            **_checkpoint_facts(run_dir, current),
-        }
-        if tasks:
-            row["slurm_task"] = task.get("task", "")
-            row["slurm_state"] = queue.get(task.get("task", ""), "")
-            row["slurm_log"] = task.get("log", "")
-            waiting = ("PENDING", "CONFIGURING") + (("RUNNING",) if current == "pending" else ())
-            if current in ("pending", "interrupted") and row["slurm_state"] in waiting:
-                row["status"] = "queued"  # submitted, or requeued after a checkpoint
-        rows.append(row)
-        if current in ("failed", "unstable", "interrupted", "refused"):
-            details[run_id] = {**st, "slurm_log": task.get("log")}
-    return rows, details
-
-
 def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
     """Effects and engine list of each distinct scene among ``runs``."""
     from . import scene
@@ -363,7 +303,7 @@ def scene_cmd(config_path: str, overrides: tuple[str, ...]) -> None:
 @handle_errors
 def status_cmd(folder: str, fmt: str) -> None:
     """State of every run of the campaign in FOLDER (merged with Slurm's, for submitted runs)."""
-    rows, details = _status_rows(Path(folder))
+    rows, details = status.rows(Path(folder))
     _emit(pd.DataFrame(rows), fmt)
     if fmt == "table":
         counts = pd.Series([r["status"] for r in rows]).value_counts().to_dict()

@@ -74,11 +74,11 @@ def test_the_autocorrelation_time_is_emcees():
 
 def test_granscalp_status_flags_a_drifting_run(tmp_path):
     """The drift flag reaches `granscalp status` (its flags column), and only for a drifting run."""
-    from granscalp import cli, state, store
+    from granscalp import state, status, store
 
     for name, drifting in (("steady", False), ("drifting", True)):
         run_dir = tmp_path / name
         run_dir.mkdir()
         summary = {"qp_drifting": drifting, "strain_reached": 0.25}
         store.write_run(run_dir / state.RESULT_FILE, {"summary": summary}, [], {})
-        assert cli._completed_facts(run_dir) == (0.25, "drifting" if drifting else "")
+        assert status.completed_facts(run_dir) == (0.25, "drifting" if drifting else "")
