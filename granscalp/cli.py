@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import itertools
 import os
 import signal
 import sys
@@ -24,11 +23,11 @@ from . import (
     compare,
     config,
     engine,
+    execute,
     grading,
     plan,
     points,
     psd,
-    slurm,
     state,
     status,
     store,
@@ -36,11 +35,12 @@ from . import (
     sweep,
 )
 from .errors import ConfigError, GranscalpError
+from .state import RunState
 from .yade_scripts.contract import RESUMABLE
 
 FORMATS = click.Choice(["table", "csv", "json"])
-#: Rows a dry run lists of a sweep larger than execution.confirm_above.
-DRY_RUN_ROWS = 10
+#: The psd command's defaults: the config's own (``sample``).
+SAMPLE = config.defaults(config.Sample)
 
 
 class OneLineErrors(click.Group):
@@ -87,10 +87,6 @@ def handle_errors(func):
     return wrapper
 
 
-def _terminate_as_interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 @click.group(cls=OneLineErrors)
 @click.version_option(__version__, prog_name="granscalp")
 @click.option("--debug", is_flag=True, help="Show full tracebacks.")
@@ -103,7 +99,7 @@ def main(debug: bool) -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (YAML value).")
 @click.option("--out", type=click.Path(file_okay=False), help="Output folder (default: campaign.out).")
 @click.option("--jobs", type=click.IntRange(min=1), help="Runs at a time (default: execution.jobs).")
-@click.option("--backend", type=click.Choice(["local", "slurm"]), help="Default: execution.backend.")
+@click.option("--backend", type=click.Choice(list(execute.BACKENDS)), help="Default: execution.backend.")
 @click.option("--retry-failed", is_flag=True, help="Start failed runs again (up to execution.max_attempts).")
 @click.option("--yes", is_flag=True, help="Confirm a sweep larger than execution.confirm_above runs.")
 @click.option("--dry-run", is_flag=True, help="Validate, list the runs (and the Slurm script); write nothing.")
@@ -112,84 +108,66 @@ def sweep_cmd(config_path, overrides, out, jobs, backend, retry_failed, yes, dry
     """Expand CONFIG's sweep and run every run not yet complete (re-running resumes)."""
     cfg = config.load(config_path, overrides)
     folder = campaign.out_dir(cfg, out)
-    backend = backend or cfg.execution.backend
-    n_runs = sweep.count(cfg)  # from the lists' lengths: a huge sweep is refused before it is expanded
-    if n_runs > cfg.execution.confirm_above and not (yes or dry_run):
-        raise ConfigError(
-            f"sweep: expected at most {cfg.execution.confirm_above} runs without --yes "
-            f"(execution.confirm_above), got {n_runs}; add --yes to run them all"
-        )
-    if dry_run and n_runs > cfg.execution.confirm_above:
-        first = list(itertools.islice(sweep.iter_runs(cfg), DRY_RUN_ROWS))
-        click.echo(
-            f"{n_runs} runs in {folder} (more than execution.confirm_above = {cfg.execution.confirm_above}: "
-            f"the first {len(first)} shown, states not read; dry run: nothing written)"
-        )
-        _emit(
-            pd.DataFrame([{"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"]} for r in first]), "table"
-        )
-        return
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"--out: expected a folder, got a file {folder}")
-    target = cfg.sweep.target_ci
+    runner = execute.make_backend(backend or cfg.execution.backend, cfg, jobs)
     if dry_run:
-        _print_dry_run(cfg, folder, plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder)), backend)
+        _print_dry_run(cfg, execute.preview(cfg, folder, runner, retry_failed))
         return
-    build = engine.find_build(cfg.engine.build)
-    folder.mkdir(parents=True, exist_ok=True)
-    with state.campaign_lock(folder):
-        # Planned again under the lock: the folder's state is now ours alone.
-        for current in plan.rounds(cfg, folder, build, retry_failed):
-            if current.added_seeds:
-                click.echo(
-                    f"sweep.target_ci {target:g}: {current.added_seeds} more seeds for points above it", err=True
-                )
-            for run_id, reason in current.refused.items():
-                click.echo(f"refused {run_id}: {reason}", err=True)
-            if backend == "slurm":
-                _submit_slurm(cfg, folder, [r.run_id for r in current.to_start])
-                return
-            _run_locally(cfg, folder, current.to_start, len(current.runs), jobs, refused=len(current.refused))
-        by_id = current.by_id
-        table = summary.build(folder)
-        path = summary.write(folder, table)
-        points.write(folder, points.build(folder))
-    current = table[table["run_id"].isin(by_id)]
-    _emit(current[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
-    click.echo(f"summary: {path}")
-    bad = current[current["status"] != "completed"]
+    code = _execute(cfg, folder, runner, retry_failed=retry_failed, confirmed=yes)
+    if code:
+        sys.exit(code)
+
+
+def _execute(cfg: config.Config, folder: Path, backend: execute.Backend, **options) -> int:
+    """Run the campaign (``execute.execute``), showing its rounds and its outcome; the exit code (0 or 1).
+
+    An interrupt of the local backend exits with code 130 (the campaign resumes on the next call).
+    """
+
+    def show_round(current: plan.Plan) -> None:
+        if current.added_seeds:
+            click.echo(
+                f"sweep.target_ci {cfg.sweep.target_ci:g}: {current.added_seeds} more seeds for points above it",
+                err=True,
+            )
+        for run_id, reason in current.refused.items():
+            click.echo(f"refused {run_id}: {reason}", err=True)
+
+    try:
+        outcome = execute.execute(cfg, folder, backend, on_round=show_round, **options)
+    except execute.Interrupted as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(130)
+    if outcome.message:
+        click.echo(outcome.message)
+    if outcome.table is None:
+        return 0
+    _emit(outcome.table[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
+    click.echo(f"summary: {outcome.summary_path}")
+    bad = outcome.incomplete
     if len(bad):
-        hint = " (failed runs restart only with --retry-failed)" if (bad["status"] == "failed").any() else ""
+        hint = " (failed runs restart only with --retry-failed)" if (bad["status"] == RunState.FAILED).any() else ""
         click.echo(
-            f"error: {len(bad)} of {len(current)} runs did not complete{hint}; see 'granscalp status {folder}'",
+            f"error: {len(bad)} of {len(outcome.table)} runs did not complete{hint}; see 'granscalp status {folder}'",
             err=True,
         )
-        sys.exit(1)
+    return outcome.exit_code
 
 
-def _print_dry_run(cfg: config.Config, folder: Path, current: plan.Plan, backend: str) -> None:
-    """The plan as a table, the refusals, the scenes and (Slurm) the job script; nothing written."""
-    from . import estimate
-
-    calibration = estimate.load_calibration()
-    rows = []
-    for r in current.runs:
-        diameters = campaign.diameters_for(r.params)
-        rows.append(
-            {
-                "run_id": r.run_id,
-                **r.swept,
-                "seed": r.params["sample"]["seed"],
-                "action": current.action(r.run_id),
-                "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
-                "shear_steps": estimate.shear_steps(r.params, diameters),
-                "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration),
-            }
+def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
+    """The plan as a table, the refusals, the scenes and what the backend would do (a Slurm job script)."""
+    folder = preview.folder
+    if preview.plan is None:
+        click.echo(
+            f"{preview.n_runs} runs in {folder} (more than execution.confirm_above = {cfg.execution.confirm_above}: "
+            f"the first {len(preview.first)} shown, states not read; dry run: nothing written)"
         )
+        rows = [{"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"]} for r in preview.first]
+        _emit(pd.DataFrame(rows), "table")
+        return
+    current, calibration = preview.plan, preview.calibration
     click.echo(f"{len(current.runs)} runs in {folder}, {len(current.todo)} to run (dry run: nothing written)")
-    todo = [row["shear_core_h"] for row in rows if row["action"] == "run"]
     click.echo(
-        f"estimate: {sum(todo):.3g} core-hours of shear for the runs to run (compaction not included), "
+        f"estimate: {preview.core_hours:.3g} core-hours of shear for the runs to run (compaction not included), "
         f"at the rates of {calibration['source']} "
         f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"
     )
@@ -198,71 +176,12 @@ def _print_dry_run(cfg: config.Config, folder: Path, current: plan.Plan, backend
             f"sweep.target_ci {cfg.sweep.target_ci:g}: points above it after these runs get more seeds "
             f"(up to sweep.max_replicates = {cfg.sweep.max_replicates} each)"
         )
-    _emit(pd.DataFrame(rows), "table")
+    _emit(pd.DataFrame(preview.rows), "table")
     for run_id, reason in current.refused.items():
         click.echo(f"refused {run_id}: {reason}")
     click.echo("\n" + "\n".join(_scene_lines(current.runs)))
-    if backend == "slurm" and current.todo:
-        tasks = folder / slurm.SLURM_DIR / "tasks-<stamp>.txt"
-        click.echo("\n# job script\n" + slurm.script(folder, tasks, len(current.todo), _resources(cfg)))
-        command = slurm.submit_command(
-            folder / slurm.SLURM_DIR / "array-<stamp>.sh",
-            cfg.slurm.job_name or cfg.campaign.name,
-            folder / slurm.SLURM_DIR / "logs",
-        )
-        click.echo("# submit command\n" + " ".join(command))
-
-
-def _run_locally(cfg: config.Config, folder: Path, specs: list, total: int, jobs: int | None, refused: int) -> None:
-    """Run ``specs`` on this machine with a progress display; exit 130 on an interrupt (the sweep resumes)."""
-    from . import launcher, progress
-
-    reporter = progress.make_reporter()
-    reporter.started(len(specs), total - len(specs) - refused)
-    previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
-    try:
-        launcher.run_local(
-            specs,
-            folder,
-            jobs or cfg.execution.jobs,
-            reporter,
-            timeout_s=cfg.execution.timeout_s,
-        )
-    except KeyboardInterrupt:
-        reporter.close()
-        click.echo("error: interrupted; running runs were stopped; re-run the same command to resume", err=True)
-        sys.exit(130)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        reporter.close()
-
-
-def _resources(cfg: config.Config) -> dict:
-    s = cfg.slurm
-    return {
-        "partition": s.partition,
-        "time": s.time,
-        "mem": s.mem,
-        "cpus_per_task": s.cpus_per_task,
-        "max_concurrent": s.max_concurrent,
-        "signal_seconds": s.signal_seconds,
-        "max_requeues": s.max_requeues,
-    }
-
-
-def _submit_slurm(cfg: config.Config, folder: Path, todo_ids: list[str]) -> None:
-    if not todo_ids:
-        click.echo(f"slurm: nothing to submit, every run of {folder} is complete or running")
-        return
-    script_path, command = slurm.write_submission(
-        folder, todo_ids, _resources(cfg), cfg.slurm.job_name or cfg.campaign.name
-    )
-    job_id = slurm.submit(folder, command, todo_ids, script_path)
-    click.echo(
-        f"slurm: submitted job array {job_id} ({len(todo_ids)} tasks, at most "
-        f"{cfg.slurm.max_concurrent} at once); follow with 'granscalp status {folder}', "
-        f"then 'granscalp collect {folder}'"
-    )
+    for text in preview.backend_text:
+        click.echo(text)
 
 
 def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
@@ -348,8 +267,8 @@ def _write_summary(folder: Path, fmt: str, by: str = "run") -> tuple[pd.DataFram
 def collect_cmd(folder: str, fmt: str) -> None:
     """Build FOLDER/summary.csv from the runs' results (after a Slurm submission)."""
     table, path = _write_summary(Path(folder), fmt)
-    current = table[table["status"] != "stale"]
-    done = int((current["status"] == "completed").sum())
+    current = table[table["status"] != RunState.STALE]
+    done = int((current["status"] == RunState.COMPLETED).sum())
     click.echo(f"collect: {done} of {len(current)} runs completed; summary: {path}", err=True)
     if done < len(current):
         sys.exit(1)
@@ -365,7 +284,7 @@ def run_one_cmd(folder: str, run_id: str) -> None:
 
     doc = campaign.read_resolved(Path(folder))
     spec = campaign.spec_of(doc, run_id)
-    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    signal.signal(signal.SIGTERM, execute.raise_interrupt)
     stop_at = os.environ.get("GRANSCALP_STOP_AT")  # written by the job script: its own deadline
     final = launcher.run_one(
         spec,
@@ -376,7 +295,7 @@ def run_one_cmd(folder: str, run_id: str) -> None:
     click.echo(f"{run_id}: {final['status']} {final.get('reason', '')}")
     if final.get("exit_code") == RESUMABLE:
         sys.exit(RESUMABLE)  # unfinished, checkpointed: the job script requeues the task
-    if final["status"] != "completed":
+    if final["status"] != RunState.COMPLETED:
         sys.exit(1)
 
 
@@ -398,13 +317,13 @@ def contacts_cmd(run_dir: str, strain: float | None, fmt: str) -> None:
 
 @main.command("psd", short_help="Sample a size distribution (beta curve or sieve CSV).")
 @click.option("--s", "size_span", type=float, default=None, help="Size span s in [0, 1) (the beta curve).")
-@click.option("--a", "shape_a", type=float, default=1.0, show_default=True)
-@click.option("--b", "shape_b", type=float, default=1.0, show_default=True)
+@click.option("--a", "shape_a", type=float, default=SAMPLE["shape_a"], show_default=True)
+@click.option("--b", "shape_b", type=float, default=SAMPLE["shape_b"], show_default=True)
 @click.option("--grading", "grading_csv", type=click.Path(dir_okay=False), help="A sieve CSV instead of s, a, b.")
-@click.option("--n", "n_particles", type=int, default=1000, show_default=True)
-@click.option("--classes", "n_classes", type=int, default=20, show_default=True)
-@click.option("--d-max", type=float, default=0.15, show_default=True, help="Largest diameter (m).")
-@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--n", "n_particles", type=int, default=SAMPLE["n_particles"], show_default=True)
+@click.option("--classes", "n_classes", type=int, default=SAMPLE["n_classes"], show_default=True)
+@click.option("--d-max", type=float, default=SAMPLE["d_max"], show_default=True, help="Largest diameter (m).")
+@click.option("--seed", type=int, default=SAMPLE["seed"], show_default=True)
 @click.option("--curve", is_flag=True, help="Print theoretical and sampled h(d) instead of the diameters.")
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
@@ -418,7 +337,7 @@ def psd_cmd(size_span, shape_a, shape_b, grading_csv, n_particles, n_classes, d_
         )
     raw = {
         "sample": {
-            "size_span": 0.5 if size_span is None else size_span,
+            "size_span": SAMPLE["size_span"] if size_span is None else size_span,
             "shape_a": shape_a,
             "shape_b": shape_b,
             "grading": str(Path(grading_csv).resolve()) if grading_csv else None,
@@ -513,9 +432,8 @@ def compare_cmd(folder: str, fmt: str) -> None:
 @click.option("--out", type=click.Path(file_okay=False), help="Output folder (default: campaign.out).")
 @click.option("--jobs", type=click.IntRange(min=1), help="Runs at a time (default: execution.jobs).")
 @click.option("--reduce-only", is_flag=True, help="Reduce the runs already in the folder; start none.")
-@click.pass_context
 @handle_errors
-def accuracy_cmd(ctx, config_path, overrides, out, jobs, reduce_only) -> None:
+def accuracy_cmd(config_path, overrides, out, jobs, reduce_only) -> None:
     """Run (or resume) CONFIG's accuracy study, then write its table, cost model, prices and Pareto figure."""
     from . import accuracy
 
@@ -525,22 +443,8 @@ def accuracy_cmd(ctx, config_path, overrides, out, jobs, reduce_only) -> None:
     folder = campaign.out_dir(cfg, out)
     code = 0
     if not reduce_only:
-        try:
-            ctx.invoke(
-                sweep_cmd,
-                config_path=config_path,
-                overrides=overrides,
-                out=str(folder),
-                jobs=jobs,
-                backend="local",
-                retry_failed=False,
-                yes=True,
-                dry_run=False,
-            )
-        except SystemExit as exc:
-            if exc.code != 1:
-                raise
-            code = 1  # some runs did not complete: reduce the others, say so, exit 1
+        # Some runs that did not complete (code 1): the others are reduced, then the exit code says so.
+        code = _execute(cfg, folder, execute.make_backend(execute.LocalBackend.name, cfg, jobs), confirmed=True)
     paths = accuracy.write(folder, cfg)
     table = pd.read_csv(paths["accuracy"])
     click.echo("\n# accuracy (per setting)")
@@ -555,7 +459,9 @@ def accuracy_cmd(ctx, config_path, overrides, out, jobs, reduce_only) -> None:
 
 @main.command("calibrate", short_help="Measure this machine's cost per particle-step.")
 @click.option("--n", "sizes", type=click.IntRange(min=50), multiple=True, help="Disks (repeat; default 1000, 4000).")
-@click.option("--s", "size_span", type=click.FloatRange(0.0, 1.0, max_open=True), default=0.5, show_default=True)
+@click.option(
+    "--s", "size_span", type=click.FloatRange(0.0, 1.0, max_open=True), default=SAMPLE["size_span"], show_default=True
+)
 @click.option("--out", type=click.Path(file_okay=False), default="runs/calibration", show_default=True)
 @handle_errors
 def calibrate_cmd(sizes, size_span, out) -> None:

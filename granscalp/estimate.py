@@ -22,6 +22,7 @@ import numpy as np
 
 from .errors import EngineError
 from .grading import COMPACTED_SOLID_FRACTION
+from .state import RunState
 from .yade_scripts import contract, kinematics
 from .yade_scripts.kinematics import normal_stiffness
 
@@ -94,7 +95,7 @@ def write_calibration(points: list[dict]) -> Path:
 
 def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
     """Measure particle-steps/s of a short shear (0.5 % strain) at each N, one run at a time, in ``folder``."""
-    from . import campaign, launcher
+    from . import execute
 
     raw = {
         "campaign": {"name": "calibration"},
@@ -104,9 +105,10 @@ def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
         "sweep": {"grid": {"sample.n_particles": list(sizes)}},
     }
     points = []
-    for spec in campaign.write_planned(raw, folder):
-        final = launcher.run_alone(spec, folder)
-        if final["status"] != "completed":
+    outcome = execute.run_planned(raw, folder)
+    for spec in outcome.plan.runs:
+        final = outcome.state_of(spec.run_id)
+        if final["status"] != RunState.COMPLETED:
             raise EngineError(f"calibration run {spec.run_id}: {final['status']} {final.get('reason', '')}")
         info = json.loads((folder / spec.run_id / contract.ENGINE_FILE).read_text())
         points.append(measured_point(info, spec.params["sample"]["n_particles"]))

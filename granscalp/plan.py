@@ -2,11 +2,11 @@
 
 A plan says, for each run of the sweep, whether it starts now (``todo``), is refused before it starts
 (``refused``, with the reason a user can act on) or is left alone (``skipped``: completed, running,
-failed, unstable, exhausted).  The dry run prints a plan; the local backend runs its ``todo``; the Slurm
-backend submits it.  With ``sweep.target_ci`` a sweep has rounds: :func:`rounds` yields a plan, waits for
-its caller to execute it, and re-plans with the seeds the finished points still need (``replicates``).
-Planning reads the folder only; :func:`rounds` writes ``campaign.yaml`` and the refusals, and must run
-under the campaign lock.
+failed, unstable, exhausted).  The dry run prints a plan; ``execute`` gives it to a backend: the local
+one runs its ``todo``, the Slurm one submits it.  With ``sweep.target_ci`` a sweep has rounds:
+:func:`rounds` yields a plan, waits for its caller to execute it, and re-plans with the seeds the
+finished points still need (``replicates``).  Planning reads the folder only; :func:`rounds` writes
+``campaign.yaml`` and the refusals, and must run under the campaign lock.
 """
 
 from __future__ import annotations
@@ -56,30 +56,37 @@ def seed_counts(cfg: Config, folder: Path) -> dict[str, int]:
     return replicates.grow(folder, cfg.sweep.target_ci, cfg.sweep.max_replicates)
 
 
-def make(cfg: Config, folder: Path, retry_failed: bool, counts: dict[str, int] | None = None) -> Plan:
-    """The plan of the sweep in ``folder`` now (reads the run states; writes nothing)."""
+def make(
+    cfg: Config, folder: Path, retry_failed: bool, counts: dict[str, int] | None = None, rerun: bool = False
+) -> Plan:
+    """The plan of the sweep in ``folder`` now (reads the run states; writes nothing).
+
+    ``counts`` are the seeds per point (:func:`seed_counts`); ``rerun`` starts every run, whatever its state.
+    """
     runs = sweep.expand(cfg, counts)
-    todo, skipped = state.plan([r.run_id for r in runs], folder, retry_failed, cfg.execution.max_attempts)
+    todo, skipped = state.plan([r.run_id for r in runs], folder, retry_failed, cfg.execution.max_attempts, rerun)
     limits = dataclasses.asdict(cfg.guards)
     by_id = {r.run_id: r for r in runs}
     refused = {i: reason for i in todo if (reason := guards.refusal(by_id[i].params, limits))}
     return Plan(runs, todo, skipped, refused)
 
 
-def rounds(cfg: Config, folder: Path, build: Build, retry_failed: bool) -> Iterator[Plan]:
+def rounds(cfg: Config, folder: Path, build: Build, retry_failed: bool, rerun: bool = False) -> Iterator[Plan]:
     """Plans of successive rounds (under the campaign lock): each written, its refusals recorded, then yielded.
 
     The caller executes a plan before asking for the next.  Without ``sweep.target_ci`` there is one round;
-    with it, rounds go on while finished points above the target get more seeds.
+    with it, rounds go on while finished points above the target get more seeds.  ``rerun`` starts every
+    run of the first round whatever its state (later rounds start only the seeds they add).
     """
     counts = seed_counts(cfg, folder)
     added = 0
     while True:
-        plan = make(cfg, folder, retry_failed, counts)
+        plan = make(cfg, folder, retry_failed, counts, rerun)
+        rerun = False
         plan.added_seeds = added
         campaign.write_resolved(folder, cfg, plan.runs, build)
         for run_id, reason in plan.refused.items():
-            state.write_status(folder / run_id, status="refused", reason=reason)
+            state.write_status(folder / run_id, status=state.RunState.REFUSED, reason=reason)
         yield plan
         if cfg.sweep.target_ci is None:
             return

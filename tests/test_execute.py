@@ -1,0 +1,183 @@
+"""One way to run a campaign: ``execute`` owns the lock, the rounds and the summary, and gives every backend the
+same plan.  A recording backend stands in for an executing one; nothing here runs the engine."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import pytest
+from click.testing import CliRunner
+
+from granscalp import config, execute, launcher, plan, progress, slurm, state
+from granscalp.cli import main
+from granscalp.errors import CampaignError
+from granscalp.state import RunState
+
+TINY = Path(__file__).resolve().parent.parent / "configs" / "tiny.yaml"
+
+
+@dataclass
+class Recording:
+    """A backend that executes nothing: it records each plan it gets and leaves its runs in ``mark``."""
+
+    waited: bool = True
+    mark: RunState | None = None
+    plans: list[list[tuple[str, dict]]] = field(default_factory=list)
+    name: ClassVar[str] = "recording"
+
+    def launch(self, folder: Path, current: plan.Plan) -> execute.Launched:
+        with pytest.raises(CampaignError):  # execute holds the campaign lock while a backend executes
+            with state.campaign_lock(folder):
+                pass
+        self.plans.append(planned(current.to_start))
+        finals = {}
+        if self.mark is not None:
+            for run in current.to_start:
+                finals[run.run_id] = state.write_status(folder / run.run_id, status=self.mark, reason="recorded")
+        return execute.Launched(finals, waited=self.waited, message="recorded")
+
+    def preview(self, folder: Path, current: plan.Plan) -> list[str]:
+        return ["# recording"]
+
+
+def planned(specs) -> list[tuple[str, dict]]:
+    """What a plan asks to run: each run's id and its parameters (the engine's input comes from these)."""
+    return [(spec.run_id, spec.params) for spec in specs]
+
+
+def tiny(*overrides: str) -> config.Config:
+    return config.load(TINY, overrides)
+
+
+def test_sweep_gives_the_same_plan_to_the_backend_it_names(tmp_path, monkeypatch):
+    """`granscalp sweep --backend local` and `--backend slurm` go through one execute: swapped for recording
+    backends, both receive the plan the sweep makes."""
+    made: dict[str, Recording] = {}
+
+    def registered(name):
+        class Registered:
+            @staticmethod
+            def from_config(cfg, jobs=None):
+                made[name] = Recording(waited=False)
+                return made[name]
+
+        return Registered
+
+    monkeypatch.setattr(execute, "BACKENDS", {name: registered(name) for name in ("local", "slurm")})
+    for name in ("local", "slurm"):
+        result = CliRunner().invoke(main, ["sweep", str(TINY), "--out", str(tmp_path / name), "--backend", name])
+        assert result.exit_code == 0, result.output
+        assert "recorded" in result.output
+    expected = plan.make(tiny(), tmp_path / "fresh", retry_failed=False)
+    assert made["local"].plans == made["slurm"].plans == [planned(expected.to_start)]
+    assert len(expected.to_start) == 2
+
+
+def test_the_local_and_slurm_backends_execute_the_plan_a_fake_backend_sees(tmp_path, monkeypatch):
+    """The local backend hands the launcher, and the Slurm backend writes into its tasks file, exactly the runs a
+    recording backend receives for the same campaign."""
+    cfg = tiny("execution.timeout_s=600")
+    fake = Recording(mark=RunState.FAILED)
+    execute.execute(cfg, tmp_path / "fake", fake)
+
+    launched = []
+
+    def run_local(specs, out, jobs, reporter, timeout_s=None):
+        launched.append((planned(specs), jobs, timeout_s))
+        return {s.run_id: state.write_status(out / s.run_id, status=RunState.FAILED, reason="not run") for s in specs}
+
+    monkeypatch.setattr(launcher, "run_local", run_local)
+    outcome = execute.execute(cfg, tmp_path / "local", execute.LocalBackend(2, 600.0, reporter=progress.Silent))
+    assert launched == [(fake.plans[0], 2, 600.0)]
+    assert sorted(outcome.finals) == sorted(run_id for run_id, _ in fake.plans[0])
+    assert list(outcome.table["status"]) == [RunState.FAILED] * 2
+    assert outcome.exit_code == 1
+    assert (tmp_path / "local" / "summary.csv").is_file()
+    assert outcome.summary_path == tmp_path / "local" / "summary.csv"
+
+    monkeypatch.setattr(slurm, "submit", lambda out, command, run_ids, script_path: "42")
+    out = tmp_path / "slurm"
+    outcome = execute.execute(cfg, out, execute.make_backend("slurm", cfg))
+    (tasks,) = (out / slurm.SLURM_DIR).glob("tasks-*.txt")
+    assert tasks.read_text().split() == [run_id for run_id, _ in fake.plans[0]]
+    assert outcome.message.startswith("slurm: submitted job array 42 (2 tasks")
+    assert outcome.table is None
+    assert outcome.exit_code == 0
+    assert not (out / "summary.csv").exists()
+
+
+def test_execute_makes_the_rounds_of_target_ci(tmp_path):
+    """With sweep.target_ci the rounds are execute's: a point whose runs all failed gets more seeds, and the
+    second round starts only those, up to sweep.max_replicates."""
+    cfg = tiny("sweep.replicates=2", "sweep.target_ci=0.01", "sweep.max_replicates=4")
+    fake = Recording(mark=RunState.FAILED)
+    rounds = []
+    outcome = execute.execute(cfg, tmp_path / "c", fake, on_round=rounds.append)
+    assert [len(p) for p in fake.plans] == [4, 4]
+    assert not {i for i, _ in fake.plans[0]} & {i for i, _ in fake.plans[1]}
+    assert [r.added_seeds for r in rounds] == [0, 4]
+    assert len(outcome.plan.runs) == 8
+    assert len(outcome.table) == 8
+    assert outcome.exit_code == 1
+
+
+def test_retry_failed_and_rerun_choose_what_starts_again(tmp_path):
+    """Failed runs are left alone, started again with retry_failed, and every run is started with rerun (a
+    measurement); a second sweep of the same folder meanwhile is refused by the lock."""
+    cfg, out = tiny(), tmp_path / "c"
+    fake = Recording(mark=RunState.FAILED)
+    execute.execute(cfg, out, fake)
+    execute.execute(cfg, out, fake)
+    execute.execute(cfg, out, fake, retry_failed=True)
+    assert [len(p) for p in fake.plans] == [2, 0, 2]
+    for run_id, _ in fake.plans[0]:
+        state.write_status(out / run_id, status=RunState.UNSTABLE)
+    execute.execute(cfg, out, fake, rerun=True)
+    assert len(fake.plans[-1]) == 2
+    with state.campaign_lock(out), pytest.raises(CampaignError, match="no other sweep"):
+        execute.execute(cfg, out, fake)
+
+
+def test_run_planned_starts_every_run_each_time(tmp_path, monkeypatch):
+    """run_planned (calibration, benchmarks): a raw config run to its end on the local backend, each run
+    started afresh every time, its final states in the outcome."""
+    started = []
+
+    def run_local(specs, out, jobs, reporter, timeout_s=None):
+        started.append([s.run_id for s in specs])
+        return {s.run_id: state.write_status(out / s.run_id, status=RunState.FAILED, reason="not run") for s in specs}
+
+    monkeypatch.setattr(launcher, "run_local", run_local)
+    raw = {"sample": {"n_particles": 300}, "sweep": {"grid": {"s": [0.3, 0.5]}}}
+    for _ in range(2):
+        outcome = execute.run_planned(raw, tmp_path / "m")
+        assert [outcome.state_of(r.run_id)["status"] for r in outcome.plan.runs] == ["failed", "failed"]
+    assert started[0] == started[1]
+    assert len(started[0]) == 2
+
+
+def test_a_large_sweep_needs_confirming_and_a_dry_run_lists_its_first_runs(tmp_path):
+    cfg = tiny("execution.confirm_above=1")
+    with pytest.raises(config.ConfigError, match="add --yes"):
+        execute.execute(cfg, tmp_path / "c", Recording())
+    shown = execute.preview(cfg, tmp_path / "c", Recording())
+    assert shown.plan is None
+    assert shown.n_runs == 2
+    assert len(shown.first) == 2
+    assert not (tmp_path / "c").exists()
+    shown = execute.preview(tiny(), tmp_path / "c", Recording())
+    assert [row["action"] for row in shown.rows] == ["run", "run"]
+    assert shown.backend_text == ["# recording"]
+
+
+def test_run_states_are_the_strings_of_status_json(tmp_path):
+    """RunState members are written as status.json's plain strings and read back as members."""
+    state.write_status(tmp_path, status=RunState.UNSTABLE, reason="x")
+    assert json.loads((tmp_path / state.STATUS_FILE).read_text())["status"] == "unstable"
+    assert state.effective_state(tmp_path) is RunState.UNSTABLE
+    assert f"{RunState.COMPLETED}" == str(RunState.COMPLETED) == "completed"
+    for member in RunState:
+        assert f"\n{member.value} " in state.__doc__, f"{member.value} is missing from state's table"
