@@ -65,7 +65,11 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
 
 def write_planned(raw: dict, out: Path) -> list[RunSpec]:
     """Plan the raw config ``raw`` (a dict as read from YAML) as a campaign in ``out``: its runs, written to
-    ``campaign.yaml`` with the default engine build's versions, not yet run."""
+    ``campaign.yaml`` with the default engine build's versions, not yet run.
+
+    Superseded by :func:`granscalp.execute.run_planned`, which also runs them (plan, lock and summary as for a
+    sweep); kept while the benchmarks call it.
+    """
     cfg = from_dict(raw)
     runs = sweep.expand(cfg)
     write_resolved(out, cfg, runs, engine.find_build(cfg.engine.build))
