@@ -229,9 +229,7 @@ def status_cmd(folder: str, fmt: str) -> None:
         click.echo("\n" + ", ".join(f"{v} {k}" for k, v in counts.items()))
         for run_id, st in details.items():
             click.echo(f"\n{run_id}: {st.get('status')}: {st.get('reason')} (exit code {st.get('exit_code')})")
-            click.echo(
-                f"  engine log: {st.get('log')}" + (f"; slurm log: {st['slurm_log']}" if st.get("slurm_log") else "")
-            )
+            click.echo("  " + "; ".join(f"{name}: {path}" for name, path in st["logs"].items()))
             for line in (st.get("log_tail") or "").splitlines():
                 click.echo(f"  | {line}")
 

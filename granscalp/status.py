@@ -48,7 +48,8 @@ def rows(folder: Path) -> tuple[list[dict], dict[str, dict]]:
     rows
         One dict per run (the table's columns; ``slurm_*`` columns once the campaign was submitted).
     details
-        Run id -> its ``status.json`` record and Slurm log, for runs failed, unstable, interrupted or refused.
+        Run id -> its ``status.json`` record, its Slurm log and ``logs`` (log name -> path: the engine's, and
+        the Slurm task's once submitted), for runs failed, unstable, interrupted or refused.
     """
     doc = campaign.read_resolved(folder)
     ids = [run["run_id"] for run in doc["runs"]]
@@ -87,5 +88,6 @@ def rows(folder: Path) -> tuple[list[dict], dict[str, dict]]:
                 row["status"] = RunState.QUEUED  # submitted, or requeued after a checkpoint
         found.append(row)
         if current in EXPLAINED:
-            details[run_id] = {**st, "slurm_log": task.get("log")}
+            logs = {"engine log": st.get("log"), **({"slurm log": task["log"]} if task.get("log") else {})}
+            details[run_id] = {**st, "slurm_log": task.get("log"), "logs": logs}
     return found, details
