@@ -7,15 +7,13 @@ import json
 import os
 import resource
 import subprocess
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
-from granscalp import campaign, config, engine, launcher, state, store, sweep
+from granscalp import config, engine, execute, progress, state, store
 from granscalp.sweep import RunSpec
 
 OUT = Path("runs/bench")
@@ -70,41 +68,49 @@ class Outcome:
     exit_code: int
 
 
+class _RunClock(progress.Silent):
+    """A silent reporter that times each run of a one-at-a-time campaign: from the previous run's end (or the
+    start) to its own end, with the foreign cores meanwhile."""
+
+    def __init__(self) -> None:
+        self.clock = _cpu_clock()
+        self.runs: dict[str, tuple[float, float]] = {}
+
+    def started(self, total: int, skipped: int) -> None:
+        self.clock = _cpu_clock()
+
+    def run_done(self, run_id: str, status: dict) -> None:
+        self.runs[run_id] = (time.perf_counter() - self.clock[0], foreign_cores(self.clock))
+        self.clock = _cpu_clock()
+
+
 def run_config(raw: dict, folder: Path, jobs: int | None = None) -> Outcome:
     """Run the campaign of the raw config ``raw`` (a dict as read from YAML) in ``folder``: the one way a
-    benchmark runs a config.
+    benchmark runs a config, through the library's one way to run a campaign (:func:`granscalp.execute.execute`).
 
-    Without ``jobs``: every run planned anew and run by itself, one at a time, each timed alone (so the runs
-    share the machine equally; a run already complete runs again).  With ``jobs``: the campaign as
-    ``granscalp sweep --jobs JOBS`` runs it (lock, rounds, summary; complete runs are kept), timed whole.
-    Today the two library paths (``campaign.write_planned`` + ``launcher.run_alone``, and the CLI's sweep);
-    when the library has one function to run a campaign, it replaces both here, and nowhere else.
+    Without ``jobs``: every run started anew (a run already complete runs again), one at a time, each timed
+    alone (so the runs share the machine equally; :func:`granscalp.execute.run_planned`).  With ``jobs``: the
+    campaign as ``granscalp sweep --jobs JOBS`` runs it (complete runs are kept), timed whole.
     """
     folder = Path(folder)
     clock = _cpu_clock()
     if jobs is None:
-        runs = []
-        for spec in campaign.write_planned(raw, folder):
-            t0, run_clock = time.perf_counter(), _cpu_clock()
-            final = launcher.run_alone(spec, folder)
-            runs.append(Run(spec, folder / spec.run_id, final, time.perf_counter() - t0, foreign_cores(run_clock)))
-        code = int(any(run.final["status"] != "completed" for run in runs))
-        return Outcome(runs, time.perf_counter() - clock[0], foreign_cores(clock), code)
-    from click.testing import CliRunner
-
-    from granscalp.cli import main as cli
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "config.yaml"
-        path.write_text(yaml.safe_dump(raw, sort_keys=False))
-        t0 = time.perf_counter()
-        result = CliRunner().invoke(cli, ["sweep", str(path), "--out", str(folder), "--jobs", str(jobs)])
-        wall, foreign = time.perf_counter() - t0, foreign_cores(clock)
+        timer = _RunClock()
+        done = execute.run_planned(raw, folder, reporter=timer, jobs=1)
+    else:
+        cfg = config.from_dict(raw)
+        backend = execute.LocalBackend(jobs, cfg.execution.timeout_s, reporter=progress.Silent)
+        done = execute.execute(cfg, folder, backend, confirmed=True)
+    wall, foreign = time.perf_counter() - clock[0], foreign_cores(clock)
     runs = []
-    for spec in sweep.expand(config.from_dict(raw)):
-        final = state.read_status(folder / spec.run_id)
-        runs.append(Run(spec, folder / spec.run_id, final, final.get("wall_time_s", float("nan")), foreign))
-    return Outcome(runs, wall, foreign, result.exit_code)
+    for spec in done.plan.runs:
+        final = done.state_of(spec.run_id)
+        if jobs is None:  # a refused run never ran: no time
+            run_wall, run_foreign = timer.runs.get(spec.run_id, (0.0, 0.0))
+        else:
+            run_wall, run_foreign = final.get("wall_time_s", float("nan")), foreign
+        runs.append(Run(spec, folder / spec.run_id, final, run_wall, run_foreign))
+    return Outcome(runs, wall, foreign, done.exit_code)
 
 
 def shear_row(run: Run) -> dict:

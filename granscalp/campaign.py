@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__, engine, grading, psd, reduce, scene, state, store, sweep
-from .config import Analysis, Config, Execution, Guards, from_dict
+from . import __version__, engine, grading, psd, reduce, scene, state, store
+from .config import Analysis, Config, Execution, Guards
 from .errors import CampaignError, EngineError
 from .state import RESULT_FILE, write_atomic
 from .sweep import RunSpec, params_hash
@@ -61,19 +61,6 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
         "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],
     }
     write_atomic(out / "campaign.yaml", yaml.safe_dump(doc, sort_keys=False))
-
-
-def write_planned(raw: dict, out: Path) -> list[RunSpec]:
-    """Plan the raw config ``raw`` (a dict as read from YAML) as a campaign in ``out``: its runs, written to
-    ``campaign.yaml`` with the default engine build's versions, not yet run.
-
-    Superseded by :func:`granscalp.execute.run_planned`, which also runs them (plan, lock and summary as for a
-    sweep); kept while the benchmarks call it.
-    """
-    cfg = from_dict(raw)
-    runs = sweep.expand(cfg)
-    write_resolved(out, cfg, runs, engine.find_build(cfg.engine.build))
-    return runs
 
 
 def read_resolved(out: Path) -> dict:

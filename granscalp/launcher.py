@@ -17,7 +17,7 @@ from pathlib import Path
 
 from . import campaign, engine, state
 from .errors import GranscalpError
-from .progress import Reporter, Silent
+from .progress import Reporter
 from .state import RunState
 from .sweep import RunSpec
 from .yade_scripts import checkpoint, contract
@@ -174,14 +174,6 @@ def run_local(
         for job in active.values():
             abandon(job, "granscalp stopped (interrupt or signal)")
     return final
-
-
-def run_alone(spec: RunSpec, out: Path) -> dict:
-    """Run one planned run by itself, showing nothing, outside any plan or campaign lock; its final state.
-
-    Superseded by :func:`granscalp.execute.run_planned` (the plan, the lock and the summary as for a sweep).
-    """
-    return run_local([spec], out, 1, Silent())[spec.run_id]
 
 
 def run_one(spec: RunSpec, out: Path, timeout_s: float | None, stop_at: float | None = None) -> dict:

@@ -37,24 +37,8 @@ N_WALLS = 4
 #: Columns of the host's contact frame (granscalp.store.contacts_frame): branch vector l, force on body 2 and its
 #: normal and tangential parts, a wall flag; built from the engine's SNAPSHOT_CONTACT_COLUMNS.
 CONTACT_FRAME_COLUMNS = [
-    "id1",
-    "id2",
-    "x1",
-    "y1",
-    "x2",
-    "y2",
-    "r1",
-    "r2",
-    "nx",
-    "ny",
-    "lx",
-    "ly",
-    "fx",
-    "fy",
-    "fn",
-    "ft",
-    "overlap",
-    "wall",
+    *contract.SNAPSHOT_CONTACT_COLUMNS[:10],  # ids, centres, radii, unit normal: as the engine wrote them
+    *("lx", "ly", "fx", "fy", "fn", "ft", "overlap", "wall"),
 ]
 #: The engine's tables and stages, by name: one definition shared with the engine (yade_scripts/contract.py).
 BODY_COLUMNS = list(contract.BODY_COLUMNS)
