@@ -38,8 +38,11 @@ campaign: install  ## Run the demo campaign end to end (summary table and figure
 	$(BIN)/granscalp summary $(OUT)
 	$(BIN)/granscalp plot $(OUT)
 
-test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm)
-	$(BIN)/pytest
+# Two pytest-xdist workers: while one waits on an engine, a requeued Slurm job or a process start, the other computes.
+PYTEST_ARGS ?= -n 2 --dist loadgroup
+
+test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm), on two workers
+	$(BIN)/pytest $(PYTEST_ARGS)
 
 lint: install  ## ruff on the package, the tests and the engine scripts
 	$(BIN)/ruff check granscalp yade_scripts tests benchmarks

@@ -1,8 +1,14 @@
-"""Shared fixtures: one tiny real-YADE campaign, run once per test session."""
+"""Shared fixtures: one tiny real-YADE campaign and the compacted packings several tests shear, each made once
+per test session, whatever the number of pytest-xdist workers (`make test` runs two)."""
 
 from __future__ import annotations
 
+import fcntl
+import json
+import os
 import shutil
+import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -25,6 +31,20 @@ SHORT = [
     "--set",
     "compaction.max_steps=300000",
 ]
+
+#: The longest a test waits on a run's state (a file written, an engine in a stage): far above what any wait
+#: takes here (seconds), so that a machine 5x slower than this one, running two tests at once, still passes.
+WAIT_S = 600.0
+
+
+#: Modules whose tests take longest, started first so that two workers end together (test_slurm.py's tests run
+#: on one worker; its requeue test waits on Slurm's holds while the other worker computes).
+LONGEST_FIRST = ("test_slurm.py", "test_hard_cases.py", "test_checkpoints.py", "test_faults.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 def invoke(*args: str):
@@ -52,6 +72,53 @@ def snapshot_bytes(run_dir: Path) -> dict:
     return out
 
 
+def shared(tmp_path_factory, name: str, make: Callable[[Path], None]) -> Path:
+    """The folder ``name``, made by ``make(folder)`` once per test session.
+
+    Under pytest-xdist every worker runs its own session fixtures: the first worker to ask makes the folder under
+    an flock in the session's common temporary folder, the others wait for it and read it.  A failure is recorded,
+    so every test that needs the folder fails with it and none makes it again."""
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "shared"
+    root.mkdir(exist_ok=True)
+    folder, done, failed = root / name, root / f"{name}.done", root / f"{name}.failed"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if failed.exists():
+            pytest.fail(f"the shared fixture {name} failed in another worker:\n{failed.read_text()}")
+        if not done.exists():
+            try:
+                make(folder)
+            except BaseException:
+                failed.write_text(traceback.format_exc())
+                raise
+            done.touch()
+    return folder
+
+
+def copy_packings(source: Path, out: Path, keys: list[str] | None = None) -> list[str]:
+    """Give campaign folder ``out`` the compacted packings made in campaign ``source`` (all, or those of ``keys``),
+    as a second sweep into ``source`` would find them (content-addressed by their preparation key): a run of equal
+    preparation then loads one instead of compacting, and gives the same bits as if it had made it (tested in
+    test_effects_yade).  Returns the keys copied."""
+    (out / "packings").mkdir(parents=True, exist_ok=True)
+    copied = []
+    for path in sorted((source / "packings").glob("*.yade.gz")):
+        key = path.name[: -len(".yade.gz")]
+        if keys is not None and key not in keys:
+            continue
+        for part in (source / "packings").glob(key + ".*"):
+            if not part.name.endswith(".lock"):
+                shutil.copy2(part, out / "packings" / part.name)
+        copied.append(key)
+    assert copied, f"no packing in {source} to copy"
+    return copied
+
+
+def engine_info(run_dir: Path) -> dict:
+    return json.loads((run_dir / "engine.json").read_text())
+
+
 @pytest.fixture(scope="session")
 def yade_available() -> None:
     if shutil.which("yade") is None:
@@ -60,8 +127,36 @@ def yade_available() -> None:
 
 @pytest.fixture(scope="session")
 def tiny_campaign(tmp_path_factory, yade_available) -> Path:
-    """configs/tiny.yaml run through `granscalp sweep` (real YADE, 2 runs of 200 disks)."""
-    out = tmp_path_factory.mktemp("tiny") / "campaign"
-    result = invoke("sweep", str(TINY), "--out", str(out), "--jobs", "2")
-    assert result.exit_code == 0, result.output
-    return out
+    """configs/tiny.yaml run through `granscalp sweep` (real YADE, 2 runs of 300 disks)."""
+
+    def make(folder: Path) -> None:
+        result = invoke("sweep", str(TINY), "--out", str(folder / "campaign"), "--jobs", "2")
+        assert result.exit_code == 0, result.output
+
+    return shared(tmp_path_factory, "tiny", make) / "campaign"
+
+
+@pytest.fixture(scope="session")
+def faults_packings(tmp_path_factory, yade_available) -> Path:
+    """A campaign holding the compacted packings of configs/faults.yaml's points (s = 0.3, 0.45, 0.6), made once:
+    the tests of a run's lifecycle (test_faults.py, test_slurm.py) copy them in (copy_packings), so that their runs
+    only shear.  Those about a compaction make their own."""
+    import subprocess
+    import sys
+
+    def make(folder: Path) -> None:
+        command = [sys.executable, "-m", "granscalp", "sweep", str(ROOT / "configs" / "faults.yaml"), "--out"]
+        overrides = [
+            "sweep.grid.s=[0.3, 0.45, 0.6]",
+            "loading.axial_strain=0.002",
+            "loading.steady_state_start=0.001",
+            "loading.export_interval=0.001",
+        ]
+        done = subprocess.run(
+            [*command, str(folder), "--jobs", "2", *[a for o in overrides for a in ("--set", o)]],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 0, done.stderr
+
+    return shared(tmp_path_factory, "faults_packings", make)

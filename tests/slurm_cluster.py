@@ -11,6 +11,7 @@ import os
 import pwd
 import shutil
 import signal
+import socket
 import subprocess
 import time
 from pathlib import Path
@@ -58,6 +59,21 @@ def available() -> str | None:
     return None
 
 
+def free_ports(count: int) -> list[int]:
+    """``count`` TCP ports free on the loopback now (the kernel's choice): two clusters on one machine (two
+    test sessions, or two pytest-xdist workers) never share a port."""
+    sockets = []
+    try:
+        for _ in range(count):
+            s = socket.socket()
+            s.bind(("127.0.0.1", 0))
+            sockets.append(s)
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+
+
 def _sbin(name: str) -> str:
     return shutil.which(name) or f"/usr/sbin/{name}"
 
@@ -65,9 +81,10 @@ def _sbin(name: str) -> str:
 class LocalSlurm:
     """Start with :meth:`start`, stop with :meth:`stop`; ``env`` holds SLURM_CONF for clients."""
 
-    def __init__(self, root: Path, ctld_port: int = 16817, d_port: int = 16818) -> None:
+    def __init__(self, root: Path, ctld_port: int | None = None, d_port: int | None = None) -> None:
         self.root = Path(root)
-        self.ports = (ctld_port, d_port)
+        free = free_ports(2)
+        self.ports = (ctld_port or free[0], d_port or free[1])
         self.processes: list[subprocess.Popen] = []
         self.munged_pid: int | None = None
         self.conf = self.root / "slurm.conf"
@@ -103,7 +120,7 @@ class LocalSlurm:
         self.munged_pid = int((private / "munged.pid").read_text())
         return socket
 
-    def start(self, timeout_s: float = 30.0) -> LocalSlurm:
+    def start(self, timeout_s: float = 120.0) -> LocalSlurm:
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / "state").mkdir()
         (self.root / "spool").mkdir()

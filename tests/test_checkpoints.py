@@ -1,4 +1,12 @@
-"""Checkpoints inside a run: a killed or signalled compaction or shear resumes where it stopped (real engine)."""
+"""Checkpoints inside a run: a killed or signalled compaction or shear resumes where it stopped (real engine).
+
+Where a test stops an engine at a checkpoint, it freezes the engine (SIGSTOP), reads the run's folder as the
+engine left it, and kills or signals it only once the folder shows what the test needs (a sealed checkpoint in
+the stage, a snapshot after it): the restart point is then exactly the checkpoint the test saw, on a machine of
+any speed.  A restart is checked deterministically against an uninterrupted run of the same packing: the dense
+series and the snapshots up to the restart are that run's bit for bit, and right after it the stresses differ by
+no more than the order in which reloaded contacts are summed (README, Checkpoints).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +16,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,14 +26,16 @@ from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
 
-from .conftest import TINY
-from .test_faults import alive, running_engine, wait_for
+from .conftest import TINY, WAIT_S, copy_packings, engine_info, shared, snapshot_bytes
+from .test_faults import alive, wait_for
 
 pytestmark = pytest.mark.slow
-# One run of 300 disks sheared to 12 % (about 8 s of shear), a checkpoint every 1.8 s.
+# One run of 200 disks sheared to 12 % (about 40,000 steps), a checkpoint every 0.3 s (dozens in the shear).
 SCENE = [
     "--set",
     "sweep.grid.s=[0.5]",
+    "--set",
+    "sample.n_particles=200",
     "--set",
     "loading.axial_strain=0.12",
     "--set",
@@ -32,8 +43,18 @@ SCENE = [
     "--set",
     "loading.export_interval=0.01",
     "--set",
-    "execution.checkpoint_minutes=0.03",
+    "execution.checkpoint_minutes=0.005",
 ]
+#: A shear of 1 % after a compaction that is the point of the test.
+BRIEF_SHEAR = (
+    "--set",
+    "loading.axial_strain=0.01",
+    "--set",
+    "loading.steady_state_start=0.005",
+    "--set",
+    "loading.export_interval=0.005",
+)
+STRESSES = ["sxx", "syy", "sxy", "wall_sxx", "wall_syy"]
 
 
 def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -41,7 +62,7 @@ def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
         [sys.executable, "-m", "granscalp", "sweep", str(TINY), "--out", str(out), *SCENE, *extra],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=3600,
     )
 
 
@@ -54,163 +75,281 @@ def start(out: Path, *extra: str) -> subprocess.Popen:
     )
 
 
-def newest_checkpoint(out: Path, min_strain: float = 0.0, stage: str | None = None):
-    """(run folder, engine pid, checkpoint state) once a sealed checkpoint at >= min_strain exists while the
-    engine runs; with `stage`, only a checkpoint of that stage while the engine is still in it."""
-    for run_dir in out.glob("*/"):
-        found = checkpoint.latest(str(run_dir))[1]
-        st = state.read_status(run_dir)
-        if not found or found["strain"] < min_strain or st.get("status") != "running":
-            continue
-        if stage is None or (found["stage"] == stage and engine.read_progress(run_dir).get("stage") == stage):
-            return run_dir, st["pid"], found
-    return None
-
-
-def compaction_series(out: Path) -> pd.DataFrame:
-    """The dense series of the campaign's one run, compaction rows only."""
-    (path,) = out.glob("*/result.h5")
-    series = store.read_table(path, "series")
-    return series[series["stage"] == "compaction"]
+def snapshot_files(run_dir: Path) -> list[Path]:
+    return sorted((run_dir / "snapshots").glob("snap_[0-9][0-9][0-9][0-9].npz"))
 
 
 def snapshot_strains(run_dir: Path) -> list[float]:
     strains = []
-    for path in sorted((run_dir / "snapshots").glob("snap_*.npz")):
+    for path in snapshot_files(run_dir):
         with np.load(path) as z:
             strains.append(json.loads(str(z["meta"]))["strain"])
     return strains
 
 
+def frozen_when(proc: subprocess.Popen, out: Path, condition, what: str):
+    """Poll until an engine of ``out`` runs; freeze it (SIGSTOP) and evaluate ``condition(run_dir)`` on the
+    folder as it left it.  Return (run folder, engine pid, value) with the engine still frozen once the value is
+    true; else let it go on (SIGCONT) and poll again.  The caller kills or signals it, then lets it go on."""
+    deadline = time.time() + WAIT_S
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"the sweep ended (exit code {proc.returncode}) before {what}: {proc.stderr.read()}")
+        for status_file in out.glob("*/status.json"):
+            st = state.read_status(status_file.parent)
+            if st.get("status") != "running" or not st.get("pid"):
+                continue
+            pid = st["pid"]
+            try:
+                os.kill(pid, signal.SIGSTOP)
+            except ProcessLookupError:
+                continue
+            value = condition(status_file.parent)
+            if value:
+                return status_file.parent, pid, value
+            os.kill(pid, signal.SIGCONT)
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {WAIT_S:.0f} s waiting for {what}")
+
+
+def sealed_in(stage: str, snapshots_after: bool = False):
+    """A condition for :func:`frozen_when`: the newest sealed checkpoint is of ``stage`` and the engine is still in
+    it; with ``snapshots_after``, the engine has also exported a snapshot since that checkpoint (it is exported
+    again after the restart, not twice)."""
+
+    def condition(run_dir: Path):
+        found = checkpoint.latest(str(run_dir))[1]
+        if not found or found["stage"] != stage or engine.read_progress(run_dir).get("stage") != stage:
+            return None
+        if snapshots_after and len(snapshot_files(run_dir)) <= found["snapshot_index"]:
+            return None
+        return found
+
+    return condition
+
+
+def compacting(run_dir: Path):
+    """A condition for :func:`frozen_when`: the engine is compacting (its packing not saved yet)."""
+    if engine.read_progress(run_dir).get("stage") != "compaction":
+        return None
+    return not any((run_dir.parent / "packings").glob("*.yade.gz"))
+
+
+def stop(proc: subprocess.Popen, pid: int, signum: int) -> None:
+    """Send ``signum`` to the frozen engine ``pid``, let it go on, and wait for its sweep to end."""
+    os.kill(pid, signum)
+    os.kill(pid, signal.SIGCONT)
+    proc.communicate(timeout=WAIT_S)
+
+
+def series(run_dir: Path, stage: str) -> pd.DataFrame:
+    table = store.read_table(run_dir / state.RESULT_FILE, "series")
+    return table[table["stage"] == stage].set_index("step")
+
+
 @pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reference") / "c"
-    done = sweep(out, "--set", "execution.checkpoint_minutes=null")
-    assert done.returncode == 0, done.stderr
-    (run_dir,) = [p.parent for p in out.glob("*/result.h5")]
-    return pd.read_csv(out / "summary.csv").iloc[0], snapshot_strains(run_dir), compaction_series(out)
+def reference(tmp_path_factory, yade_available) -> Path:
+    """The scene run without interruption (and without periodic checkpoints): its folder.  Its packing, copied
+    into a test's campaign, makes the test's run shear the same packing (a reused packing gives the same bits as
+    a fresh one: test_effects_yade)."""
+
+    def make(folder: Path) -> None:
+        done = sweep(folder, "--set", "execution.checkpoint_minutes=null")
+        assert done.returncode == 0, done.stderr
+
+    return shared(tmp_path_factory, "checkpoint_reference", make)
 
 
-def test_kill_9_mid_shear_resumes_from_the_checkpoint_and_agrees(tmp_path, uninterrupted):
-    reference, reference_strains, _ = uninterrupted
+def reference_run(reference: Path) -> Path:
+    (run_dir,) = [p.parent for p in reference.glob("*/result.h5")]
+    return run_dir
+
+
+def assert_resumed_as_uninterrupted(run_dir: Path, reference_dir: Path, stage: str, restart: dict, n_snapshots: int):
+    """The restarted run against the uninterrupted one: up to the restart, the series of ``stage`` and the snapshots
+    taken before it are the same bits; in the five rows after it, the time is the same and the stresses differ by
+    no more than the order in which reloaded contacts are summed (measured <= 6e-15 of p in compaction, <= 2.4e-16 in
+    shear, where the rows are 50 steps apart; chaos then makes the difference grow, to 4e-12 after 1,000 steps
+    and 1e-3 after 7,000 in shear, and the run a realization of its own)."""
+    ours, theirs = series(run_dir, stage), series(reference_dir, stage)
+    steps = ours.index.to_numpy()
+    assert steps[0] == theirs.index[0]
+    assert steps[0] < restart["step"] < steps[-1]
+    assert set(np.diff(steps)) == set(np.diff(theirs.index.to_numpy())), (
+        "rows at the same intervals, none lost or twice"
+    )
+    before = steps[steps <= restart["step"]]
+    pd.testing.assert_frame_equal(
+        ours.loc[before, ["time", *STRESSES]], theirs.loc[before, ["time", *STRESSES]], rtol=0, atol=0
+    )
+    after = steps[steps > restart["step"]][:5]
+    assert len(after) == 5
+    assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
+    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
+    assert gap.to_numpy().max() <= 1e-12, gap
+    # Every snapshot once: the uninterrupted run's, those exported before the checkpoint bit for bit.
+    a, b = snapshot_bytes(run_dir), snapshot_bytes(reference_dir)
+    assert sorted(a) == sorted(b)
+    assert len(a) == n_snapshots
+    for name in sorted(a)[: restart["snapshot_index"]]:
+        assert a[name] == b[name], name
+    # The driven walls move at a set velocity, step for step: each export is taken at the same strain, to the bit
+    # (measured: identical), though the grains' state after the restart is a realization of its own.
+    strains = snapshot_strains(run_dir)
+    assert np.all(np.diff(strains) > 0)
+    assert strains == snapshot_strains(reference_dir)
+
+
+def test_kill_9_mid_shear_resumes_from_the_checkpoint_as_the_uninterrupted_run(tmp_path, reference):
+    reference_dir = reference_run(reference)
     out = tmp_path / "c"
+    copy_packings(reference, out)
     proc = start(out)
-    run_dir, pid, found = wait_for(lambda: newest_checkpoint(out, min_strain=0.07), what="a checkpoint past 7 %")
-    os.kill(pid, signal.SIGKILL)
-    proc.communicate(timeout=60)
+    run_dir, pid, found = frozen_when(
+        proc, out, sealed_in("shear", snapshots_after=True), what="a shear checkpoint and a snapshot after it"
+    )
+    assert len(snapshot_files(run_dir)) > found["snapshot_index"], "a snapshot the kill makes the run take again"
+    stop(proc, pid, signal.SIGKILL)
     assert proc.returncode == 1, "the sweep reports the run as not completed"
     assert state.read_status(run_dir)["status"] == "interrupted"
     resumed = sweep(out)
     assert resumed.returncode == 0, resumed.stderr
     log = (run_dir / "engine.log").read_text()
-    assert "resuming from checkpoint" in log
-    info = json.loads((run_dir / "engine.json").read_text())
+    assert f"resuming from checkpoint {found['seq']:04d} in shear at step {found['step']}" in log
+    info = engine_info(run_dir)
+    assert info["packing"] == "reused"
     (restart,) = info["restarts"]
-    assert restart["strain"] >= 0.07
-    assert restart["checkpoint"] >= found["seq"]
-    row = pd.read_csv(out / "summary.csv").iloc[0]
-    assert row["restarts"] == 1
-    # One result, every snapshot once: the same strains as the uninterrupted run, none twice.
-    strains = snapshot_strains(run_dir)
-    assert len(strains) == len(reference_strains)
-    assert np.all(np.diff(strains) > 0)
-    assert np.allclose(strains, reference_strains, atol=2e-4)
-    # The restarted run's (q/p)* lies within the uninterrupted run's 95 % interval.
-    assert abs(row["qp_star"] - reference["qp_star"]) <= reference["qp_star_ci95"], (row["qp_star"], reference)
+    assert (restart["checkpoint"], restart["stage"], restart["step"]) == (found["seq"], "shear", found["step"])
+    assert restart["strain"] == pytest.approx(found["strain"], rel=1e-12)
+    assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
+    reference_info = engine_info(reference_dir)
+    assert_resumed_as_uninterrupted(
+        run_dir,
+        reference_dir,
+        "shear",
+        dict(restart, snapshot_index=found["snapshot_index"]),
+        reference_info["n_snapshots"],
+    )
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
 
 
-def test_a_signal_checkpoints_and_a_corrupt_checkpoint_is_passed_over(tmp_path):
+def test_a_signal_checkpoints_and_an_altered_checkpoint_is_passed_over(tmp_path, reference):
     out = tmp_path / "c"
+    copy_packings(reference, out)
     proc = start(out)
-    run_dir, pid, _ = wait_for(
-        lambda: (found := newest_checkpoint(out)) and len(checkpoint.sequence(str(found[0]))) >= 2 and found,
-        what="two checkpoints",
+    run_dir, pid, _ = frozen_when(
+        proc,
+        out,
+        lambda d: len(checkpoint.sequence(str(d))) >= 2 and sealed_in("shear")(d),
+        what="two shear checkpoints",
     )
-    os.kill(pid, signal.SIGTERM)  # what a scheduler sends: checkpoint now, stop, resumable
-    proc.communicate(timeout=60)
-    wait_for(lambda: not alive(pid), timeout_s=30, what="the engine to stop")
+    stop(proc, pid, signal.SIGTERM)  # what a scheduler sends: checkpoint now, stop, resumable
+    wait_for(lambda: not alive(pid), timeout_s=WAIT_S, what="the engine to stop")
     st = state.read_status(run_dir)
     assert st["status"] == "interrupted"
     assert st["exit_code"] == contract.RESUMABLE
     assert "checkpointed" in st["reason"]
-    newest, previous = checkpoint.sequence(str(run_dir))[:2]
+    # The newest two are kept, of the many written.
+    newest, previous = checkpoint.sequence(str(run_dir))
+    assert int(newest) == int(previous) + 1 >= 3
+    assert json.loads((run_dir / checkpoint.FOLDER / newest / checkpoint.STATE).read_text())["reason"] == "signal"
     scene = run_dir / checkpoint.FOLDER / newest / "scene.yade.gz"
-    scene.write_bytes(scene.read_bytes()[:1000])  # a torn write
+    data = bytearray(scene.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # one byte altered, the size kept: only the SHA-256 tells
+    scene.write_bytes(bytes(data))
     resumed = sweep(out)
     assert resumed.returncode == 0, resumed.stderr
     log = (run_dir / "engine.log").read_text()
-    assert f"checkpoint {newest}: scene.yade.gz has 1000 bytes" in log
+    assert f"checkpoint {newest}: scene.yade.gz does not match its SHA-256" in log
     assert f"resuming from checkpoint {previous}" in log
+    (restart,) = engine_info(run_dir)["restarts"]
+    assert restart["checkpoint"] == int(previous)
 
 
-def test_with_no_usable_checkpoint_the_run_starts_again_and_says_so(tmp_path):
-    out = tmp_path / "c"
+def killed_mid_shear(out: Path, reference: Path) -> tuple[Path, list[str]]:
+    """A run of the scene killed (kill -9) after a shear checkpoint: its folder and its checkpoints, newest first."""
+    copy_packings(reference, out)
     proc = start(out)
-    run_dir, pid, _ = wait_for(lambda: newest_checkpoint(out), what="a checkpoint")
-    os.kill(pid, signal.SIGKILL)
-    proc.communicate(timeout=60)
-    for name in checkpoint.sequence(str(run_dir)):
-        (run_dir / checkpoint.FOLDER / name / checkpoint.STATE).write_text("{")
+    run_dir, pid, _ = frozen_when(proc, out, sealed_in("shear"), what="a shear checkpoint")
+    stop(proc, pid, signal.SIGKILL)
+    names = checkpoint.sequence(str(run_dir))
+    assert names
+    return run_dir, names
+
+
+def assert_started_again_as_uninterrupted(out: Path, run_dir: Path, reference: Path) -> str:
+    """Resume ``out``; the run started again from its packing, so it is the uninterrupted run bit for bit (periodic
+    checkpoints do not perturb a run).  Returns the engine's log."""
     resumed = sweep(out)
     assert resumed.returncode == 0, resumed.stderr
     log = (run_dir / "engine.log").read_text()
     assert "no usable checkpoint; starting the run again" in log
-    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []
-    assert np.all(np.diff(snapshot_strains(run_dir)) > 0)
+    assert engine_info(run_dir)["restarts"] == []
+    assert snapshot_bytes(run_dir) == snapshot_bytes(reference_run(reference))
+    pd.testing.assert_frame_equal(series(run_dir, "shear"), series(reference_run(reference), "shear"), check_exact=True)
+    return log
 
 
-#: A checkpoint every 0.3 s: several in the compaction of 300 disks.
-OFTEN = ("--set", "execution.checkpoint_minutes=0.005")
-
-
-def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path, uninterrupted):
-    """A restart in compaction carries the scene and series over; its (q/p)* is not compared with the
-    uninterrupted run's interval: the rest of the compaction makes another packing (README, Checkpoints)."""
-    reference, _, reference_compaction = uninterrupted
+def test_with_no_usable_checkpoint_the_run_starts_again_and_says_so(tmp_path, reference):
     out = tmp_path / "c"
-    proc = start(out, *OFTEN)
-    run_dir, pid, found = wait_for(lambda: newest_checkpoint(out, stage="compaction"), what="a compaction checkpoint")
-    os.kill(pid, signal.SIGKILL)
-    proc.communicate(timeout=60)
+    run_dir, names = killed_mid_shear(out, reference)
+    newest, *older = names
+    scene = run_dir / checkpoint.FOLDER / newest / "scene.yade.gz"
+    scene.write_bytes(scene.read_bytes()[:1000])  # a torn write
+    for name in older:
+        (run_dir / checkpoint.FOLDER / name / checkpoint.STATE).write_text("{")
+    log = assert_started_again_as_uninterrupted(out, run_dir, reference)
+    assert f"checkpoint {newest}: scene.yade.gz has 1000 bytes" in log
+
+
+def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path, reference):
+    out = tmp_path / "c"
+    run_dir, names = killed_mid_shear(out, reference)
+    for name in names:
+        path = run_dir / checkpoint.FOLDER / name / checkpoint.STATE
+        found = json.loads(path.read_text())
+        del found["target_checks"]  # a controller attribute this engine version expects
+        path.write_text(json.dumps(found))
+    log = assert_started_again_as_uninterrupted(out, run_dir, reference)
+    assert "written by another engine version" in log
+
+
+def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path, reference):
+    """A restart in compaction carries the scene and series over; its (q/p)* is not compared with the
+    uninterrupted run's: the rest of the compaction makes another packing (README, Checkpoints)."""
+    out = tmp_path / "c"
+    proc = start(out, *BRIEF_SHEAR)
+    run_dir, pid, found = frozen_when(
+        proc, out, lambda d: compacting(d) and sealed_in("compaction")(d), what="a compaction checkpoint"
+    )
+    stop(proc, pid, signal.SIGKILL)
     assert state.read_status(run_dir)["status"] == "interrupted"
-    resumed = sweep(out, *OFTEN)
+    resumed = sweep(out, *BRIEF_SHEAR)
     assert resumed.returncode == 0, resumed.stderr
     log = (run_dir / "engine.log").read_text()
-    info = json.loads((run_dir / "engine.json").read_text())
+    info = engine_info(run_dir)
     (restart,) = info["restarts"]
-    assert restart["stage"] == "compaction"
-    assert restart["step"] >= found["step"] > 0
+    assert (restart["checkpoint"], restart["stage"], restart["step"]) == (found["seq"], "compaction", found["step"])
+    assert found["step"] > 0
     assert f"resuming from checkpoint {restart['checkpoint']:04d} in compaction at step {restart['step']}" in log
     assert info["packing"] == "made"
     # The compaction went on, counted from its start: not made again from the restart.
     assert info["preparation"]["compaction_steps"] > restart["step"]
     assert info["timings"]["compaction_s"] > found["elapsed_s"]
-    # Its dense series is whole across the restart: rows at the same step intervals as the uninterrupted run's,
-    # none lost, none twice.
-    series = compaction_series(out).set_index("step")
-    reference_series = reference_compaction.set_index("step")
-    steps = series.index.to_numpy()
-    assert steps[0] == reference_series.index[0]
+    # Its dense series is whole across the restart, and the uninterrupted run's up to it (its packing's record).
+    ours, theirs = series(run_dir, "compaction"), series(reference_run(reference), "compaction")
+    steps = ours.index.to_numpy()
+    assert steps[0] == theirs.index[0]
     assert steps[0] < restart["step"] < steps[-1]
-    assert set(np.diff(steps)) == set(np.diff(reference_series.index.to_numpy()))
-    # The checkpoint held the compaction as it was: up to the restart the rows are the uninterrupted run's, bit
-    # for bit (periodic checkpoints do not perturb a run); in the five rows after it, the stresses differ by no
-    # more than the order in which reloaded contacts are summed (measured <= 6e-15 of the mean stress p; chaos
-    # then makes the difference grow ~10x per 500 steps, and the run a realization of its own, as another seed is).
-    stresses = ["sxx", "syy", "sxy", "wall_sxx", "wall_syy"]
+    assert set(np.diff(steps)) == set(np.diff(theirs.index.to_numpy()))
     before = steps[steps <= restart["step"]]
     pd.testing.assert_frame_equal(
-        series.loc[before, ["time", *stresses]], reference_series.loc[before, ["time", *stresses]], rtol=0, atol=0
+        ours.loc[before, ["time", *STRESSES]], theirs.loc[before, ["time", *STRESSES]], rtol=0, atol=0
     )
     after = steps[steps > restart["step"]][:5]
-    assert (series.loc[after, "time"] == reference_series.loc[after, "time"]).all()
-    gap = (
-        (series.loc[after, stresses] - reference_series.loc[after, stresses])
-        .abs()
-        .div(reference_series.loc[after, "p"], axis=0)
-    )
-    assert gap.to_numpy().max() <= 1e-12, gap
+    assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
+    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
+    assert gap.to_numpy().max() <= 1e-12, gap  # measured <= 6e-15
     assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
 
@@ -219,9 +358,9 @@ def signalled_in(out: Path, stage: str, *extra: str) -> tuple[Path, dict]:
     """Start the sweep and SIGTERM its engine once it runs ``stage``: the run's folder and status, once stopped
     resumably."""
     proc = start(out, *extra)
-    run_dir, pid = wait_for(lambda: running_engine(out, stage=stage), what=f"an engine in {stage}")
-    os.kill(pid, signal.SIGTERM)
-    proc.communicate(timeout=60)
+    condition = compacting if stage == "compaction" else lambda d: engine.read_progress(d).get("stage") == stage
+    run_dir, pid, _ = frozen_when(proc, out, condition, what=f"an engine in {stage}")
+    stop(proc, pid, signal.SIGTERM)
     st = state.read_status(run_dir)
     assert st["exit_code"] == contract.RESUMABLE
     return run_dir, st
@@ -229,7 +368,7 @@ def signalled_in(out: Path, stage: str, *extra: str) -> tuple[Path, dict]:
 
 def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path):
     out = tmp_path / "c"
-    run_dir, st = signalled_in(out, "compaction", "--set", "execution.checkpoint_minutes=null")  # its own only
+    run_dir, st = signalled_in(out, "compaction", *BRIEF_SHEAR, "--set", "execution.checkpoint_minutes=null")
     assert "in compaction" in st["reason"]
     assert "checkpointed" in st["reason"]
     log = (run_dir / "engine.log").read_text()
@@ -241,10 +380,10 @@ def test_a_signal_in_compaction_checkpoints_and_the_compaction_goes_on(tmp_path)
     assert status.returncode == 0, status.stderr
     (shown,) = pd.read_csv(io.StringIO(status.stdout)).to_dict("records")
     assert shown["checkpoint_stage"] == "compaction"
-    resumed = sweep(out)
+    resumed = sweep(out, *BRIEF_SHEAR)
     assert resumed.returncode == 0, resumed.stderr
     assert f"resuming from checkpoint {name} in compaction" in (run_dir / "engine.log").read_text()
-    (restart,) = json.loads((run_dir / "engine.json").read_text())["restarts"]
+    (restart,) = engine_info(run_dir)["restarts"]
     assert restart["stage"] == "compaction"
 
 
@@ -255,22 +394,3 @@ def test_a_signal_in_deposition_stops_resumably_without_a_checkpoint(tmp_path):
     assert "before any checkpoint; starts again" in st["reason"]
     assert "in deposition at axial strain 0.00000: no checkpoint" in (run_dir / "engine.log").read_text()
     assert not checkpoint.sequence(str(run_dir))
-
-
-def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path):
-    out = tmp_path / "c"
-    proc = start(out)
-    run_dir, pid, _ = wait_for(lambda: newest_checkpoint(out), what="a checkpoint")
-    os.kill(pid, signal.SIGKILL)
-    proc.communicate(timeout=60)
-    for name in checkpoint.sequence(str(run_dir)):
-        path = run_dir / checkpoint.FOLDER / name / checkpoint.STATE
-        found = json.loads(path.read_text())
-        del found["target_checks"]  # a controller attribute this engine version expects
-        path.write_text(json.dumps(found))
-    resumed = sweep(out)
-    assert resumed.returncode == 0, resumed.stderr
-    log = (run_dir / "engine.log").read_text()
-    assert "written by another engine version" in log
-    assert "no usable checkpoint; starting the run again" in log
-    assert json.loads((run_dir / "engine.json").read_text())["restarts"] == []

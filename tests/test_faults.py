@@ -22,6 +22,8 @@ import pytest
 
 from granscalp import campaign, state
 
+from .conftest import WAIT_S, copy_packings
+
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parent.parent
 FAULTS = ROOT / "configs" / "faults.yaml"
@@ -29,7 +31,7 @@ FAULTS = ROOT / "configs" / "faults.yaml"
 
 def granscalp(*args: str, **kwargs) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "granscalp", *args], capture_output=True, text=True, timeout=600, **kwargs
+        [sys.executable, "-m", "granscalp", *args], capture_output=True, text=True, timeout=3600, **kwargs
     )
 
 
@@ -52,7 +54,7 @@ def checksums(out: Path) -> dict[str, str]:
     return {p.parent.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("*/result.h5")}
 
 
-def wait_for(predicate, timeout_s: float = 120.0, what: str = "condition"):
+def wait_for(predicate, timeout_s: float = WAIT_S, what: str = "condition"):
     deadline = time.time() + timeout_s
     while time.time() < deadline:
         value = predicate()
@@ -91,12 +93,13 @@ def assert_products_open(out: Path) -> None:
             assert len(h5["snapshots"]) > 2
 
 
-def test_kill_9_of_an_engine_then_resume(tmp_path):
+def test_kill_9_of_an_engine_then_resume(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     proc = start("sweep", str(FAULTS), "--out", str(out), "--jobs", "1")
     run_dir, pid = wait_for(lambda: running_engine(out), what="an engine in shear")
     os.kill(pid, signal.SIGKILL)
-    stdout, stderr = proc.communicate(timeout=300)
+    stdout, stderr = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == 1, stderr
     assert state.read_status(run_dir)["status"] == "interrupted"
     assert state.read_status(run_dir)["exit_code"] == -9
@@ -112,13 +115,14 @@ def test_kill_9_of_an_engine_then_resume(tmp_path):
     assert_products_open(out)
 
 
-def test_kill_9_of_granscalp_leaves_no_orphan_and_resumes(tmp_path):
+def test_kill_9_of_granscalp_leaves_no_orphan_and_resumes(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     proc = start("sweep", str(FAULTS), "--out", str(out), "--jobs", "2")
-    run_dir, pid = wait_for(lambda: running_engine(out, stage="compaction"), what="an engine")
+    run_dir, pid = wait_for(lambda: running_engine(out), what="an engine in shear")
     proc.kill()
-    proc.communicate()
-    wait_for(lambda: not alive(pid), timeout_s=10, what="the orphaned engine to die with its parent")
+    proc.communicate(timeout=WAIT_S)
+    wait_for(lambda: not alive(pid), timeout_s=60, what="the orphaned engine to die with its parent")
     assert state.read_status(run_dir)["status"] == "running"  # what the killed sweep left
     assert state.effective_state(run_dir) == "interrupted"  # ... and what it means: nobody holds the run
     resumed = granscalp("sweep", str(FAULTS), "--out", str(out))
@@ -127,12 +131,13 @@ def test_kill_9_of_granscalp_leaves_no_orphan_and_resumes(tmp_path):
     assert_products_open(out)
 
 
-def test_ctrl_c_stops_runs_cleanly_and_resumes(tmp_path):
+def test_ctrl_c_stops_runs_cleanly_and_resumes(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     proc = start("sweep", str(FAULTS), "--out", str(out), "--jobs", "2")
-    run_dir, pid = wait_for(lambda: running_engine(out, stage="compaction"), what="an engine")
+    run_dir, pid = wait_for(lambda: running_engine(out), what="an engine in shear")
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == 130
     assert "re-run the same command to resume" in stderr
     assert not alive(pid)
@@ -143,24 +148,26 @@ def test_ctrl_c_stops_runs_cleanly_and_resumes(tmp_path):
     assert len(checksums(out)) == 2
 
 
-def test_a_second_sweep_is_refused_while_one_runs_and_a_stale_lock_is_recovered(tmp_path):
+def test_a_second_sweep_is_refused_while_one_runs_and_a_stale_lock_is_recovered(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     proc = start("sweep", str(FAULTS), "--out", str(out), "--jobs", "1")
-    wait_for(lambda: running_engine(out, stage="compaction"), what="an engine")
+    wait_for(lambda: running_engine(out), what="an engine in shear")
     second = granscalp("sweep", str(FAULTS), "--out", str(out))
     assert second.returncode == 2
     assert "expected no other sweep running" in second.stderr
     assert len(second.stderr.strip().splitlines()) == 1
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    proc.communicate(timeout=WAIT_S)
     # A lock file left by a dead process (pid 999999) blocks nobody: flock died with its holder.
     (out / ".lock").write_text(json.dumps({"pid": 999999, "host": "gone"}))
     resumed = granscalp("sweep", str(FAULTS), "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
 
 
-def test_editing_the_sweep_runs_only_changed_points_and_keeps_stale_ones(tmp_path):
+def test_editing_the_sweep_runs_only_changed_points_and_keeps_stale_ones(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     first = granscalp("sweep", str(FAULTS), "--out", str(out), "--jobs", "2")
     assert first.returncode == 0, first.stderr
     before = checksums(out)
@@ -256,21 +263,24 @@ def test_the_socket_check_sees_a_listener():
         assert inet_sockets_of(os.getpid())
 
 
-def test_a_running_engine_opens_no_network_socket(tmp_path):
+def test_a_running_engine_opens_no_network_socket(tmp_path, faults_packings):
     out = tmp_path / "c"
+    copy_packings(faults_packings, out)
     proc = start("sweep", str(FAULTS), "--out", str(out), "--set", "sweep.grid.s=[0.3]")
     try:
         _run_dir, pid = wait_for(lambda: running_engine(out, stage="shear"), what="an engine in shear")
         assert inet_sockets_of(pid) == []
     finally:
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=60)
+        proc.communicate(timeout=WAIT_S)
 
 
-def test_resolved_campaign_records_the_runs_of_the_last_sweep(tmp_path):
+def test_resolved_campaign_records_the_runs_of_the_last_sweep(tmp_path, faults_packings):
     out = tmp_path / "c"
-    granscalp("sweep", str(FAULTS), "--out", str(out), "--dry-run")
+    dry = granscalp("sweep", str(FAULTS), "--out", str(out), "--dry-run")
+    assert dry.returncode == 0, dry.stderr
     assert not out.exists(), "a dry run writes nothing"
+    copy_packings(faults_packings, out)
     done = granscalp("sweep", str(FAULTS), "--out", str(out), "--set", "sweep.grid.s=[0.3]")
-    assert done.returncode == 0
+    assert done.returncode == 0, done.stderr
     assert len(campaign.read_resolved(out)["runs"]) == 1

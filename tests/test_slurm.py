@@ -10,12 +10,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from . import slurm_cluster
+from .conftest import WAIT_S, copy_packings
 
-pytestmark = pytest.mark.slow
+# One cluster per session's worker: every test of this module runs on the same pytest-xdist worker.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("slurm")]
 ROOT = Path(__file__).resolve().parent.parent
 FAULTS = ROOT / "configs" / "faults.yaml"
 # Three runs, the third made to fail (its compaction cannot converge in 200 steps).
@@ -65,8 +68,9 @@ def test_dry_run_prints_the_script_and_the_submit_command(cluster, tmp_path):
     assert not out.exists()
 
 
-def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, tmp_path):
+def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, tmp_path, faults_packings):
     out = tmp_path / "we'ird $(touch PWNED) dir"
+    copy_packings(faults_packings, out)  # the two runs that complete shear faults.yaml's packings
     hostile_name = '"; touch PWNED2; echo "'
     result = granscalp(
         cluster,
@@ -89,7 +93,7 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
     early = json.loads(granscalp(cluster, "status", str(out), "--format", "json").stdout)
     assert {r["status"] for r in early} <= {"queued", "running", "pending", "completed", "failed"}
     assert any(r["slurm_state"] in ("PENDING", "RUNNING", "CONFIGURING") for r in early), early
-    assert cluster.wait_idle(timeout_s=300), "the job array did not finish"
+    assert cluster.wait_idle(timeout_s=WAIT_S), "the job array did not finish"
 
     status = granscalp(cluster, "status", str(out), "--format", "json")
     rows = json.loads(status.stdout)
@@ -120,11 +124,53 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
     assert "nothing to submit" in again.stdout
 
 
-def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path):
-    """Each 1-minute job stops its run 30 s before its limit (the job script's own deadline); the run
-    checkpoints, the script requeues the task, and the next job resumes: one result, every snapshot once.
-    (The test cluster sets cred_expire=10: Slurm holds a requeued job that long, 120 s by default.)"""
+#: Each 1-minute job of the requeue test stops its run this long before its limit: 20 s of each job are the run's.
+SIGNAL_SECONDS = 40
+#: The requeue test's run needs this many jobs' time of shear at the rate this machine just measured, so that it
+#: spans at least three jobs even if the machine runs it 1.5x faster than it measured (the work, not the
+#: assertions, follows the machine's speed: on a slower one the run takes as many jobs as it needs).
+JOBS_OF_WORK = 3.0
+
+
+def requeue_scene(tiny_campaign: Path) -> list[str]:
+    """Overrides of tiny.yaml for a shear of the packing of tiny_campaign's s = 0.6 run that takes JOBS_OF_WORK
+    jobs' time here: sized from that run's shear seconds per unit of strain (its engine.json) and the inertial
+    number (the steps per unit of strain go as 1 / I; the packing does not depend on I)."""
+    (run_dir,) = [p.parent for p in tiny_campaign.glob("s0.6*/engine.json")]
+    info = json.loads((run_dir / "engine.json").read_text())
+    params = json.loads((run_dir / "params.json").read_text())
+    seconds_per_strain = info["timings"]["shear_s"] / params["loading"]["axial_strain"]
+    inertial = params["loading"]["inertial_number"]
+    work_s = JOBS_OF_WORK * (60 - SIGNAL_SECONDS)
+    # About 15 % of strain, slower shear where this machine is fast (I down to 1e-4), less strain where it is slow.
+    inertial = min(inertial, max(1e-4, inertial * seconds_per_strain * 0.15 / work_s))
+    strain = work_s / (seconds_per_strain * params["loading"]["inertial_number"] / inertial)
+    interval = float(f"{strain / 10:.2g}")
+    return [
+        "--set",
+        "sweep.grid.s=[0.6]",
+        "--set",
+        f"loading.inertial_number={inertial:.3g}",
+        "--set",
+        f"loading.axial_strain={10 * interval:.6g}",
+        "--set",
+        f"loading.export_interval={interval:.6g}",
+        "--set",
+        f"loading.steady_state_start={3 * interval:.6g}",
+    ]
+
+
+def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path, tiny_campaign):
+    """Each 1-minute job stops its run SIGNAL_SECONDS before its limit (the job script's own deadline); the run
+    checkpoints, the script requeues the task, and the next job resumes from the checkpoint, in whatever stage it
+    was: one completed result, every snapshot once.  (The test cluster sets cred_expire=10: Slurm holds a requeued
+    job that long, 120 s by default.)"""
     out = tmp_path / "long"
+    (made,) = tiny_campaign.glob("s0.6*/engine.json")
+    key = json.loads(made.read_text())["packing_key"]
+    copy_packings(tiny_campaign, out, keys=[key])  # the shear is the point: its packing is tiny_campaign's
+    scene = requeue_scene(tiny_campaign)
+    max_requeues = 30
     result = granscalp(
         cluster,
         "sweep",
@@ -133,28 +179,18 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
         str(out),
         "--backend",
         "slurm",
-        "--set",
-        "sweep.grid.s=[0.5]",
-        "--set",
-        "sample.n_particles=1000",
-        "--set",
-        "loading.axial_strain=0.3",
-        "--set",
-        "loading.steady_state_start=0.1",
-        "--set",
-        "loading.export_interval=0.03",
+        *scene,
         "--set",
         "slurm.time=1",
         "--set",
-        "slurm.signal_seconds=30",
+        f"slurm.signal_seconds={SIGNAL_SECONDS}",
         "--set",
-        "slurm.max_requeues=20",
-        "--set",
-        "execution.checkpoint_minutes=0.25",
+        f"slurm.max_requeues={max_requeues}",
     )
     assert result.returncode == 0, result.stderr
-    # The node is idle while a requeued job waits, so wait on the run, not on the queue.
-    deadline = time.time() + 900
+    # The node is idle while a requeued job waits, so wait on the run, not on the queue; at most every job it may
+    # take, each a minute and its hold.
+    deadline = time.time() + (max_requeues + 1) * 90
     while time.time() < deadline:
         (row,) = json.loads(granscalp(cluster, "status", str(out), "--format", "json").stdout)
         if row["status"] in ("completed", "failed", "unstable"):
@@ -163,15 +199,23 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
     assert row["status"] == "completed", row
     run_dir = out / row["run_id"]
     info = json.loads((run_dir / "engine.json").read_text())
-    assert len(info["restarts"]) >= 2, info["restarts"]  # at least three jobs
-    assert all(r["strain"] > 0 for r in info["restarts"])
+    assert info["packing_key"] == key
+    restarts = info["restarts"]
+    assert len(restarts) >= 2, restarts  # at least three jobs
+    # Each restart from a checkpoint, each a newer one, in whatever stage it was written.
+    assert all(r["checkpoint"] >= 1 and r["stage"] in ("compaction", "shear") for r in restarts), restarts
+    assert all(b["checkpoint"] > a["checkpoint"] and b["step"] >= a["step"] for a, b in zip(restarts, restarts[1:]))
     log = Path(row["slurm_log"]).read_text()
-    assert log.count("checkpointed near its time limit; requeued") == len(info["restarts"]), log
+    assert log.count("checkpointed near its time limit; requeued") == len(restarts), log
+    for r in restarts:
+        assert f"resuming from checkpoint {r['checkpoint']:04d} in {r['stage']} at step {r['step']}" in log
     from granscalp import store
 
+    interval = float(next(a for a in scene if a.startswith("loading.export_interval=")).split("=")[1])
     strains = [s for _, s, stage in store.snapshot_strains(run_dir / "result.h5") if stage == "shear"]
-    assert len(strains) == 10, strains  # 0.03 ... 0.3, each once
-    assert all(b > a for a, b in zip(strains, strains[1:]))
+    # Every snapshot once: 1 ... 10 export intervals, each reached within a few controller periods.
+    assert len(strains) == 10, strains
+    assert np.allclose(strains, interval * np.arange(1, 11), rtol=0, atol=0.01 * interval), strains
     collect = granscalp(cluster, "collect", str(out))
     assert collect.returncode == 0, collect.stderr
-    assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == len(info["restarts"])
+    assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == len(restarts)

@@ -1,13 +1,13 @@
-"""Runs that stop at the accuracy asked for, and intervals that cover (real engine, tiny scenes)."""
+"""Runs that stop at the accuracy asked for (real engine, tiny scenes).
+
+The 20-seed study of whether point and run intervals cover the pooled mean is a measurement, not a promise of the
+code (the point interval's formula is tested in test_points.py): it is `python -m benchmarks.coverage`."""
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
-import pandas as pd
 import pytest
-from scipy import stats
 
 from .conftest import sweep_summary
 
@@ -75,34 +75,3 @@ def test_an_unreachable_target_runs_to_the_end_and_says_so(tmp_path):
     assert row["strain_reached"] >= 0.06
     assert row["qp_star_ci95"] > 0.0001
     assert len(_target(out)["checks"]) >= 2
-
-
-def test_point_intervals_with_seed_scatter_cover_the_pooled_mean(tmp_path):
-    """20 seeds of one setting.  Groups of 4 seeds (as `summary --by point` pools them) give t intervals
-    that cover the mean of all 20 in at least 4 of 5 groups.  The per-run intervals do not carry the
-    seed scatter: measured, they cover the pooled mean in only 11 of these 20 runs (the seed sd of
-    (q/p)* is 2.4 times the runs' own errors at 200 disks)."""
-    out = tmp_path / "c"
-    table = sweep_summary(
-        out,
-        *SCENE,
-        "--set",
-        "loading.axial_strain=0.08",
-        "--set",
-        "loading.steady_state_start=0.03",
-        "--set",
-        "loading.export_interval=0.01",
-        "--set",
-        "sweep.replicates=20",
-        "--jobs",
-        "2",
-    )
-    assert (table["status"] == "completed").all()
-    values = table.sort_values("seed")["qp_star"].to_numpy()
-    pooled = values.mean()
-    groups = values.reshape(5, 4)
-    half = stats.t.ppf(0.975, 3) * groups.std(axis=1, ddof=1) / 2.0
-    covered = np.abs(groups.mean(axis=1) - pooled) <= half
-    assert covered.sum() >= 4, (groups.mean(axis=1), half)
-    per_run = float(np.mean(np.abs(table["qp_star"] - pooled) <= table["qp_star_ci95"]))
-    pd.DataFrame({"per_run_coverage": [per_run]}).to_csv(out / "coverage.csv", index=False)
