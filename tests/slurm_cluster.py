@@ -153,12 +153,16 @@ class LocalSlurm:
         self.stop()
         raise RuntimeError(f"local Slurm did not come up in {timeout_s} s; logs in {self.root}")
 
+    def idle(self) -> bool:
+        """No job of this cluster is pending or running."""
+        out = subprocess.run(["squeue", "-h", "-o", "%i"], capture_output=True, text=True, env=self.env)
+        return out.returncode == 0 and not out.stdout.strip()
+
     def wait_idle(self, timeout_s: float) -> bool:
         """Wait until no job of this cluster is pending or running."""
         deadline = time.time() + timeout_s
         while time.time() < deadline:
-            out = subprocess.run(["squeue", "-h", "-o", "%i"], capture_output=True, text=True, env=self.env)
-            if out.returncode == 0 and not out.stdout.strip():
+            if self.idle():
                 return True
             time.sleep(1.0)
         return False

@@ -34,9 +34,11 @@ def test_every_run_completes_with_a_summary(tiny_campaign):
     assert (table["status"] == "completed").all()
     numeric = table[["qp_peak", "qp_star", "qp_star_sem", "solid_fraction", "coordination", "wall_time_s"]]
     assert np.isfinite(numeric.to_numpy()).all()
-    assert (table["qp_peak"] >= table["qp_star"]).all()
-    # A frictional packing under shear: q/p is positive and below the Coulomb bound for mu = 0.4 and more.
-    assert ((table["qp_star"] > 0.05) & (table["qp_star"] < 1.0)).all()
+    # A dense packing peaks above its steady state: measured peaks 0.413 and 0.442 against (q/p)* 0.352 and 0.350.
+    assert (table["qp_peak"] > table["qp_star"] + 0.02).all(), table[["qp_peak", "qp_star"]]
+    # Frictional disks (mu = 0.4) in a steady shear: measured (q/p)* 0.352 (s = 0.2) and 0.350 (s = 0.6), with
+    # standard errors 0.003 and 0.008.
+    assert ((table["qp_star"] > 0.28) & (table["qp_star"] < 0.42)).all(), table["qp_star"]
     assert ((table["solid_fraction"] > 0.7) & (table["solid_fraction"] < 0.91)).all()
 
 
@@ -132,8 +134,9 @@ def test_resolved_campaign_is_written_beside_the_results(tiny_campaign):
 
 def test_steady_means_of_contact_and_wall_stress_agree(tiny_campaign):
     table = pd.read_csv(tiny_campaign / "summary.csv")
-    assert (table["p_gap_steady"].abs() < 0.03).all()
-    assert (table["q_gap_steady"].abs() < 0.05).all()
+    # Measured: p gaps -6e-5 and 3e-4, q gaps 4e-4 and 2.8e-3.
+    assert (table["p_gap_steady"].abs() < 1e-3).all(), table["p_gap_steady"]
+    assert (table["q_gap_steady"].abs() < 1e-2).all(), table["q_gap_steady"]
 
 
 def steady_window(run_dir):

@@ -14,6 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from granscalp import state
+
 from . import slurm_cluster
 from .conftest import WAIT_S, copy_packings
 
@@ -124,33 +126,39 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
     assert "nothing to submit" in again.stdout
 
 
-#: Each 1-minute job of the requeue test stops its run this long before its limit: 20 s of each job are the run's.
-SIGNAL_SECONDS = 40
 #: The requeue test's run needs this many jobs' time of shear at the rate this machine just measured, so that it
 #: spans at least three jobs even if the machine runs it 1.5x faster than it measured (the work, not the
 #: assertions, follows the machine's speed: on a slower one the run takes as many jobs as it needs).
 JOBS_OF_WORK = 3.0
 
 
-def requeue_scene(tiny_campaign: Path) -> list[str]:
-    """Overrides of tiny.yaml for a shear of the packing of tiny_campaign's s = 0.6 run that takes JOBS_OF_WORK
-    jobs' time here: sized from that run's shear seconds per unit of strain (its engine.json) and the inertial
-    number (the steps per unit of strain go as 1 / I; the packing does not depend on I)."""
+def requeue_scene(tiny_campaign: Path) -> tuple[int, list[str]]:
+    """slurm.signal_seconds and the overrides of tiny.yaml for the requeue test, sized from tiny_campaign's s = 0.6
+    run on this machine: its shear seconds per unit of strain and its engine's start-up (the run's wall time less
+    the engine's own).
+
+    Each 1-minute job gives the run ``budget`` = 60 - signal_seconds seconds: 20, or three times a job's start-up
+    (the host's and the engine's, about twice the engine's) where that is longer, so that every job gets on with
+    the shear; at most 50.  The shear takes JOBS_OF_WORK budgets at the measured rate: about 15 % of strain, slower
+    (I down to 1e-4; the steps per unit of strain go as 1 / I, and the packing does not depend on I) where this
+    machine is fast, less strain where it is slow."""
     (run_dir,) = [p.parent for p in tiny_campaign.glob("s0.6*/engine.json")]
     info = json.loads((run_dir / "engine.json").read_text())
     params = json.loads((run_dir / "params.json").read_text())
+    st = json.loads((run_dir / "status.json").read_text())
+    startup = 2.0 * max(0.0, st["wall_time_s"] - info["timings"]["total_s"] - st.get("finalize_s", 0.0))
+    budget = int(min(50, max(20, 3 * startup)))
     seconds_per_strain = info["timings"]["shear_s"] / params["loading"]["axial_strain"]
     inertial = params["loading"]["inertial_number"]
-    work_s = JOBS_OF_WORK * (60 - SIGNAL_SECONDS)
-    # About 15 % of strain, slower shear where this machine is fast (I down to 1e-4), less strain where it is slow.
-    inertial = min(inertial, max(1e-4, inertial * seconds_per_strain * 0.15 / work_s))
-    strain = work_s / (seconds_per_strain * params["loading"]["inertial_number"] / inertial)
+    work_s = JOBS_OF_WORK * budget
+    inertial_here = min(inertial, max(1e-4, inertial * seconds_per_strain * 0.15 / work_s))
+    strain = work_s / (seconds_per_strain * inertial / inertial_here)
     interval = float(f"{strain / 10:.2g}")
-    return [
+    return 60 - budget, [
         "--set",
         "sweep.grid.s=[0.6]",
         "--set",
-        f"loading.inertial_number={inertial:.3g}",
+        f"loading.inertial_number={inertial_here:.3g}",
         "--set",
         f"loading.axial_strain={10 * interval:.6g}",
         "--set",
@@ -161,7 +169,7 @@ def requeue_scene(tiny_campaign: Path) -> list[str]:
 
 
 def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path, tiny_campaign):
-    """Each 1-minute job stops its run SIGNAL_SECONDS before its limit (the job script's own deadline); the run
+    """Each 1-minute job stops its run signal_seconds before its limit (the job script's own deadline); the run
     checkpoints, the script requeues the task, and the next job resumes from the checkpoint, in whatever stage it
     was: one completed result, every snapshot once.  (The test cluster sets cred_expire=10: Slurm holds a requeued
     job that long, 120 s by default.)"""
@@ -169,7 +177,7 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
     (made,) = tiny_campaign.glob("s0.6*/engine.json")
     key = json.loads(made.read_text())["packing_key"]
     copy_packings(tiny_campaign, out, keys=[key])  # the shear is the point: its packing is tiny_campaign's
-    scene = requeue_scene(tiny_campaign)
+    signal_seconds, scene = requeue_scene(tiny_campaign)
     max_requeues = 30
     result = granscalp(
         cluster,
@@ -183,21 +191,24 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
         "--set",
         "slurm.time=1",
         "--set",
-        f"slurm.signal_seconds={SIGNAL_SECONDS}",
+        f"slurm.signal_seconds={signal_seconds}",
         "--set",
         f"slurm.max_requeues={max_requeues}",
     )
     assert result.returncode == 0, result.stderr
-    # The node is idle while a requeued job waits, so wait on the run, not on the queue; at most every job it may
-    # take, each a minute and its hold.
-    deadline = time.time() + (max_requeues + 1) * 90
-    while time.time() < deadline:
-        (row,) = json.loads(granscalp(cluster, "status", str(out), "--format", "json").stdout)
-        if row["status"] in ("completed", "failed", "unstable"):
+    ((run_id,),) = [job["tasks"] for job in json.loads((out / "slurm" / "jobs.json").read_text())]
+    run_dir = out / run_id  # prepared by the job's task
+    # The node is idle while a requeued job waits, so wait on the run, not on the queue: until it ends, or no job is
+    # left to move it on; at most every job it may take, each a minute and its hold.
+    deadline, idle = time.time() + (max_requeues + 1) * 90, 0
+    while time.time() < deadline and idle < 2:
+        if state.read_status(run_dir)["status"] in ("completed", "failed", "unstable", "refused"):
             break
-        time.sleep(3)
+        idle = idle + 1 if cluster.idle() else 0
+        time.sleep(2)
+    (row,) = json.loads(granscalp(cluster, "status", str(out), "--format", "json").stdout)
     assert row["status"] == "completed", row
-    run_dir = out / row["run_id"]
+    assert row["run_id"] == run_id
     info = json.loads((run_dir / "engine.json").read_text())
     assert info["packing_key"] == key
     restarts = info["restarts"]
@@ -207,8 +218,9 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
     assert all(b["checkpoint"] > a["checkpoint"] and b["step"] >= a["step"] for a, b in zip(restarts, restarts[1:]))
     log = Path(row["slurm_log"]).read_text()
     assert log.count("checkpointed near its time limit; requeued") == len(restarts), log
-    for r in restarts:
-        assert f"resuming from checkpoint {r['checkpoint']:04d} in {r['stage']} at step {r['step']}" in log
+    last = restarts[-1]  # engine.log is the last job's
+    resumed = f"resuming from checkpoint {last['checkpoint']:04d} in {last['stage']} at step {last['step']}"
+    assert resumed in (run_dir / "engine.log").read_text()
     from granscalp import store
 
     interval = float(next(a for a in scene if a.startswith("loading.export_interval=")).split("=")[1])
