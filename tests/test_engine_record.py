@@ -9,30 +9,33 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import pytest
 
 from granscalp import store
 
-from .conftest import SHORT, sweep_summary
+from .conftest import SHORT, shared, sweep_summary
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def thread_sweep(tmp_path_factory, yade_available):
-    out = tmp_path_factory.mktemp("record") / "c"
-    table = sweep_summary(
-        out,
-        *SHORT,
-        "--set",
-        "sample.n_particles=200",
-        "--set",
-        "sweep.grid={s: [0.5], engine.threads: [1, 2]}",
-        "--jobs",
-        "1",
-    )
-    assert (table["status"] == "completed").all(), table
+    def make(folder: Path) -> None:
+        table = sweep_summary(
+            folder / "c",
+            *SHORT,
+            "--set",
+            "sample.n_particles=200",
+            "--set",
+            "sweep.grid={s: [0.5], engine.threads: [1, 2]}",
+            "--jobs",
+            "1",
+        )
+        assert (table["status"] == "completed").all(), table
+
+    out = shared(tmp_path_factory, "record", make) / "c"
     runs = {}
     for run_dir in sorted(p.parent for p in out.glob("*/result.h5")):
         params = json.loads((run_dir / "params.json").read_text())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -12,7 +13,7 @@ from scipy import stats
 
 from granscalp import compare, grading
 
-from .conftest import ROOT, invoke
+from .conftest import ROOT, invoke, shared
 
 pytestmark = pytest.mark.slow
 EXAMPLE = ROOT / "configs" / "scalping.yaml"
@@ -30,13 +31,15 @@ def scalping_campaign(tmp_path_factory, yade_available):
     zipped["sample.box_width_in_dmax"] = [4, None, None, None, None]
     zipped["sample.device_width"] = [None, 0.3, 0.3, 0.3, 0.3]
     raw["sweep"]["replicates"] = 2
-    folder = tmp_path_factory.mktemp("scalping")
-    path = folder / "scalping.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    out = folder / "campaign"
-    result = invoke("sweep", str(path), "--out", str(out), "--jobs", "2")
-    assert result.exit_code == 0, result.output
-    return out
+
+    def make(folder: Path) -> None:
+        folder.mkdir(parents=True)
+        path = folder / "scalping.yaml"
+        path.write_text(yaml.safe_dump(raw))
+        result = invoke("sweep", str(path), "--out", str(folder / "campaign"), "--jobs", "2")
+        assert result.exit_code == 0, result.output
+
+    return shared(tmp_path_factory, "scalping", make) / "campaign"
 
 
 def test_every_variant_completes_with_the_count_its_box_gives(scalping_campaign):

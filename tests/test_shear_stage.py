@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,7 +18,7 @@ import pytest
 
 from granscalp import reduce, state, store
 
-from .conftest import SHORT, sweep_summary
+from .conftest import SHORT, shared, sweep_summary
 
 pytestmark = pytest.mark.slow
 
@@ -28,27 +29,29 @@ COMPACTION_CHECK = 500
 
 @pytest.fixture(scope="module")
 def friction_sweep(tmp_path_factory, yade_available):
-    out = tmp_path_factory.mktemp("shear") / "c"
-    table = sweep_summary(
-        out,
-        *SHORT,
-        "--set",
-        "sweep.grid={s: [0.5], material.friction: [0.4, 0.3]}",
-        "--set",
-        "compaction.deposition_steps=1500",
-        "--set",
-        "effects.energy_tracking=true",
-        "--set",
-        f"engine.history_period={HISTORY_PERIOD}",
-        "--set",
-        f"guards.check_period={GUARD_PERIOD}",
-        "--set",
-        f"compaction.check_period={COMPACTION_CHECK}",
-        "--jobs",
-        "1",
-    )
-    assert (table["status"] == "completed").all(), table
-    return out, table
+    def make(folder: Path) -> None:
+        table = sweep_summary(
+            folder / "c",
+            *SHORT,
+            "--set",
+            "sweep.grid={s: [0.5], material.friction: [0.4, 0.3]}",
+            "--set",
+            "compaction.deposition_steps=1500",
+            "--set",
+            "effects.energy_tracking=true",
+            "--set",
+            f"engine.history_period={HISTORY_PERIOD}",
+            "--set",
+            f"guards.check_period={GUARD_PERIOD}",
+            "--set",
+            f"compaction.check_period={COMPACTION_CHECK}",
+            "--jobs",
+            "1",
+        )
+        assert (table["status"] == "completed").all(), table
+
+    out = shared(tmp_path_factory, "shear", make) / "c"
+    return out, pd.read_csv(out / "summary.csv")
 
 
 def _runs(out):
