@@ -138,15 +138,18 @@ def requeue_scene(tiny_campaign: Path) -> tuple[int, list[str]]:
     the engine's own).
 
     Each 1-minute job gives the run ``budget`` = 60 - signal_seconds seconds: 20, or three times a job's start-up
-    (the host's and the engine's, about twice the engine's) where that is longer, so that every job gets on with
-    the shear; at most 50.  The shear takes JOBS_OF_WORK budgets at the measured rate: about 15 % of strain, slower
+    where that is longer, so that every job gets on with the shear; at most 50.  The shear takes JOBS_OF_WORK
+    budgets at the measured rate: about 15 % of strain, slower
     (I down to 1e-4; the steps per unit of strain go as 1 / I, and the packing does not depend on I) where this
     machine is fast, less strain where it is slow."""
     (run_dir,) = [p.parent for p in tiny_campaign.glob("s0.6*/engine.json")]
     info = json.loads((run_dir / "engine.json").read_text())
     params = json.loads((run_dir / "params.json").read_text())
     st = json.loads((run_dir / "status.json").read_text())
-    startup = 2.0 * max(0.0, st["wall_time_s"] - info["timings"]["total_s"] - st.get("finalize_s", 0.0))
+    # A job's start-up, until its run shears again (Slurm's launch, the host's imports, the engine's start and the
+    # checkpoint's load), is about 4x the engine's own start-up (measured on a loaded machine: the engine's 3.9 s,
+    # a job's 15 s: budgets of 23 s gave 8 s of shear each).
+    startup = 4.0 * max(0.0, st["wall_time_s"] - info["timings"]["total_s"] - st.get("finalize_s", 0.0))
     budget = int(min(50, max(20, 3 * startup)))
     seconds_per_strain = info["timings"]["shear_s"] / params["loading"]["axial_strain"]
     inertial = params["loading"]["inertial_number"]
