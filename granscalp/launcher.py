@@ -89,6 +89,11 @@ def conclude(job: Job, code: int) -> dict:
     """Turn a finished engine process into the run's final state (and its HDF5 when it succeeded)."""
     elapsed = time.time() - job.t0
     try:
+        if code == -signal.SIGUSR1:
+            # The scheduler's (or the task deadline's) warning reached the engine before it could handle it
+            # (while Python started): nothing was written, so the run is resumable; it starts again.
+            reason = "stopped by a signal before the engine could checkpoint; starts again"
+            return _failed(job, RunState.INTERRUPTED, reason, contract.RESUMABLE, elapsed)
         if code < 0:
             return _failed(job, RunState.INTERRUPTED, f"engine killed by signal {-code}", code, elapsed)
         if code == contract.RESUMABLE:

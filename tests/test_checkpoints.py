@@ -394,3 +394,18 @@ def test_a_signal_in_deposition_stops_resumably_without_a_checkpoint(tmp_path):
     assert "before any checkpoint; starts again" in st["reason"]
     assert "in deposition at axial strain 0.00000: no checkpoint" in (run_dir / "engine.log").read_text()
     assert not checkpoint.sequence(str(run_dir))
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.4, 1.5])
+def test_a_warning_at_the_engines_start_leaves_the_run_resumable(tmp_path, yade_available, delay_s):
+    """A Slurm task's deadline warning (SIGUSR1) that reaches the engine ``delay_s`` after it starts: while
+    Python starts (0 s), while YADE is imported, before the checkpointer's handlers (~0.4 s), or in the first
+    stages (1.5 s).  Whichever instant it lands in, the run must end resumable (the task requeues it), never
+    killed by the signal."""
+    from granscalp import config, launcher, sweep
+    from granscalp.state import RunState
+
+    spec = sweep.expand(config.load(TINY))[0]
+    final = launcher.run_one(spec, tmp_path, timeout_s=None, stop_at=time.time() + delay_s)
+    assert final["status"] == RunState.INTERRUPTED, final
+    assert final["exit_code"] == contract.RESUMABLE, final
