@@ -76,7 +76,10 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
     """`pip install .` (not editable) into a fresh venv; `granscalp sweep` from another folder completes.
 
     The venv borrows this environment's third-party packages through a path entry (not this source tree:
-    .pth files in that folder are not executed, so the editable install here is not seen)."""
+    .pth files in that folder are not executed, so the editable install here is not seen).  The engine's
+    scripts are at the top of the tree (yade_scripts/), as the layout asks, and arrive as package data."""
+    assert (ROOT / "yade_scripts" / "biaxial.py").is_file()
+    assert not (ROOT / "granscalp" / "yade_scripts").exists()
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     vpy = venv / "bin" / "python"
@@ -100,6 +103,8 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
         cwd=tmp_path,
     ).stdout.strip()
     assert where.startswith(site), where
+    shipped = {p.name for p in Path(where).parent.glob("*.py")}
+    assert shipped == {p.name for p in (ROOT / "yade_scripts").glob("*.py")}, shipped
     config = tmp_path / "tiny.yaml"
     config.write_text(TINY.read_text())
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
