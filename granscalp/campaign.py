@@ -97,10 +97,11 @@ def campaign_section(out: Path, name: str, cls: type) -> dict:
 
 
 def engine_input(out: Path, spec: RunSpec) -> dict:
-    """Everything the engine reads for ``spec``: parameters, diameters, scene, packing and guards."""
+    """Everything the engine reads for ``spec``: parameters, diameters, scene, packing and guards; exactly the
+    keys of ``contract.ENGINE_INPUT_KEYS``, every value resolved."""
     diameters = diameters_for(spec.params)
     key = scene.preparation_key(spec.params, engine.script_hash())
-    return {
+    data = {
         **spec.params,
         "diameters": [float(d) for d in diameters],
         "kn": normal_stiffness(spec.params),
@@ -115,6 +116,9 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
             else str((Path(out) / spec.run_id / contract.OWN_PACKING_FILE).resolve()),
         },
     }
+    if sorted(data) != sorted(contract.ENGINE_INPUT_KEYS):
+        raise CampaignError(f"engine input: expected keys {contract.ENGINE_INPUT_KEYS}, got {tuple(data)}")
+    return data
 
 
 def prepare_run(run_dir: Path, spec: RunSpec, build: engine.Build) -> list[str]:

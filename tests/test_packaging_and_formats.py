@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from granscalp.yade_scripts import contract
 
 from granscalp import campaign, config, engine, scene, store, sweep
 from granscalp.errors import EngineError
@@ -144,3 +145,21 @@ def test_a_dry_run_names_the_packing_key_the_run_will_use(tmp_path):
     spec = sweep.expand(config.load(TINY))[0]
     assert f"packing {campaign.engine_input(tmp_path / 'out', spec)['packing']['key']}" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_the_engine_input_has_exactly_the_contract_s_keys_and_the_engine_refuses_others(tmp_path, yade_available):
+    """params.json carries the keys of contract.ENGINE_INPUT_KEYS; an engine given one more or one fewer says
+    which it expected, in one line, and stops before any stage."""
+    spec = sweep.expand(config.load(TINY))[0]
+    data = campaign.engine_input(tmp_path, spec)
+    assert sorted(data) == sorted(contract.ENGINE_INPUT_KEYS)
+    run_dir = tmp_path / "run"
+    command = engine.prepare(run_dir, data, engine.find_build("double"))
+    params = json.loads((run_dir / contract.PARAMS_FILE).read_text())
+    del params["guards"]
+    (run_dir / contract.PARAMS_FILE).write_text(json.dumps(params))
+    done = subprocess.run(command, cwd=run_dir, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1
+    assert "expected keys" in done.stderr, done.stderr
+    assert "'guards'" in done.stderr, done.stderr
+    assert not (run_dir / contract.PROGRESS_FILE).exists()

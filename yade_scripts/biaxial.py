@@ -81,6 +81,10 @@ def main(argv=None):
     die_with_parent()
     with open(argv[1]) as fh:
         params = json.load(fh)
+    import contract  # standard library only (beside this script)
+
+    if sorted(params) != sorted(contract.ENGINE_INPUT_KEYS):
+        sys.exit("engine: %s: expected keys %s, got %s" % (argv[1], contract.ENGINE_INPUT_KEYS, tuple(params)))
     sys.path.insert(1, params["engine"]["module_path"])
     import sequence  # after the path: it imports yade
 

@@ -37,7 +37,7 @@ UNSTABLE = 3
 RESUMABLE = 4
 
 # ------------------------------------------------------------------ the engine's input
-#: Top-level keys of ``params.json`` (granscalp.campaign.engine_input writes exactly these, resolved: the
+#: Top-level keys of ``params.json``, in any order (granscalp.campaign.engine_input writes exactly these, resolved: the
 #: engine re-states no default).
 ENGINE_INPUT_KEYS = (
     "sample",
