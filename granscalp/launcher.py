@@ -91,7 +91,8 @@ def conclude(job: Job, code: int) -> dict:
     try:
         if code == -signal.SIGUSR1:
             # The scheduler's (or the task deadline's) warning reached the engine before it could handle it
-            # (while Python started): nothing was written, so the run is resumable; it starts again.
+            # (while Python started or YADE was imported, before the checkpointer's handlers): nothing was
+            # written, so the run is resumable; it starts again.
             reason = "stopped by a signal before the engine could checkpoint; starts again"
             return _failed(job, RunState.INTERRUPTED, reason, contract.RESUMABLE, elapsed)
         if code < 0:

@@ -50,13 +50,6 @@ import sys
 #: The stage sequence whose ``control`` the scene's PyRunner calls (its command is ``SCENE.control()``,
 #: run in this module's namespace).
 SCENE = None
-#: A SIGTERM or SIGUSR1 that came before the checkpointer installed its handlers (while YADE was imported,
-#: say): handed to it once it has, so a scheduler's early warning is not lost.
-EARLY_SIGNALS = []
-
-
-def note_early_signal(signum, frame):
-    EARLY_SIGNALS.append(signum)
 
 
 def die_with_parent():
@@ -75,8 +68,6 @@ def main(argv=None):
     """Run the biaxial test of ``params.json`` (``argv[1]``) in the current folder: resume from a checkpoint
     or prepare the packing, then shear, then write what the engine did."""
     global SCENE
-    for signum in (signal.SIGTERM, signal.SIGUSR1):
-        signal.signal(signum, note_early_signal)
     argv = sys.argv if argv is None else argv
     die_with_parent()
     with open(argv[1]) as fh:
@@ -88,9 +79,7 @@ def main(argv=None):
     sys.path.insert(1, params["engine"]["module_path"])
     import sequence  # after the path: it imports yade
 
-    SCENE = sequence.Biaxial(params)  # its checkpointer now handles SIGTERM and SIGUSR1
-    for signum in EARLY_SIGNALS:
-        SCENE.checkpointer.on_signal(signum, None)
+    SCENE = sequence.Biaxial(params)
     resumed = SCENE.resume()
     if resumed != "shear":
         SCENE.packing.prepare(resumed=resumed == "compaction")
