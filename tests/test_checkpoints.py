@@ -167,10 +167,13 @@ def reference_run(reference: Path) -> Path:
 
 def assert_resumed_as_uninterrupted(run_dir: Path, reference_dir: Path, stage: str, restart: dict, n_snapshots: int):
     """The restarted run against the uninterrupted one: up to the restart, the series of ``stage`` and the snapshots
-    taken before it are the same bits; in the five rows after it, the time is the same and the stresses differ by
-    no more than the order in which reloaded contacts are summed (measured <= 6e-15 of p in compaction, <= 2.4e-16 in
-    shear, where the rows are 50 steps apart; chaos then makes the difference grow, to 4e-12 after 1,000 steps
-    and 1e-3 after 7,000 in shear, and the run a realization of its own)."""
+    taken before it are the same bits; in the five rows after it, the time is the same.  The stresses of the first
+    row after it differ by no more than the order in which reloaded contacts are summed (measured <= 6e-15 of p in
+    compaction, <= 2.4e-16 in shear, where the rows are 50 steps apart).  Chaos then makes the difference grow
+    (measured: 1.3e-12 of p on the top wall 240 steps after a restart in shear, 4e-12 after 1,000 steps, 1e-3 after
+    7,000, and the run a realization of its own), so the next four rows are held to 1e-9 of p: a state the resume
+    got wrong (a tangential force or a velocity not restored) changes the stress in the first row by the forces it
+    lost, up to 0.4 of the normal ones, orders of magnitude above either bound."""
     ours, theirs = series(run_dir, stage), series(reference_dir, stage)
     steps = ours.index.to_numpy()
     assert steps[0] == theirs.index[0]
@@ -186,7 +189,8 @@ def assert_resumed_as_uninterrupted(run_dir: Path, reference_dir: Path, stage: s
     assert len(after) == 5
     assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
     gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
-    assert gap.to_numpy().max() <= 1e-12, gap
+    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.to_numpy().max() <= 1e-9, gap
     # Every snapshot once: the uninterrupted run's, those exported before the checkpoint bit for bit.
     a, b = snapshot_bytes(run_dir), snapshot_bytes(reference_dir)
     assert sorted(a) == sorted(b)
