@@ -11,6 +11,10 @@ from granscalp import fabric, reduce, store
 N = 40000
 #: Sampling tolerance: the standard error of a second-harmonic amplitude is ~ sqrt(2 / N); five of them.
 TOL = 5 * np.sqrt(2 / N)
+#: Moments against fits on the same contacts (no sampling between them): at most 0.0015 measured (a_fn, first case).
+MOMENT_FIT_TOL = 0.005
+#: Eq. 6 against the stress of the same contacts: 0.018-0.027 measured over CASES (the neglected products).
+EQ6_TOL = 0.06
 
 
 def synthetic(a_c, a_ln, a_fn, a_ft, theta_s, n=N, noise=0.2, seed=0) -> pd.DataFrame:
@@ -68,11 +72,10 @@ def test_both_methods_agree(a_c, a_ln, a_fn, a_ft, theta_s):
     snap = {"contacts": contacts, "bodies": pd.DataFrame({"id": np.arange(2 * N) + 4})}
     row = fabric.snapshot_fabric(snap, theta_sigma)
     for name in fabric.ANISOTROPIES:
-        assert row[name + "_moment"] == pytest.approx(row[name], abs=TOL), name
+        assert row[name + "_moment"] == pytest.approx(row[name], abs=MOMENT_FIT_TOL), name
     # Eq. 6 against the stress of the same contacts: it neglects products of anisotropies.
     s1, s2, _ = reduce.principal(sigma)
-    second_order = max(abs(a_c), abs(a_ln), abs(a_fn), abs(a_ft)) ** 2
-    assert row["qp_fabric"] == pytest.approx((s1 - s2) / (s1 + s2), abs=2 * TOL + second_order)
+    assert row["qp_fabric"] == pytest.approx((s1 - s2) / (s1 + s2), abs=EQ6_TOL)
 
 
 def test_rotating_the_set_rotates_the_directions_and_keeps_the_magnitudes():
