@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import stats
+from scipy.signal import lfilter
 
 from granscalp import uncertainty
 
@@ -11,11 +13,8 @@ from granscalp import uncertainty
 def ar1(rng, n: int, phi: float) -> np.ndarray:
     """x_t = phi x_{t-1} + e_t, unit innovations, started in its stationary distribution."""
     e = rng.normal(size=n)
-    x = np.empty(n)
-    x[0] = e[0] / np.sqrt(1 - phi**2)
-    for i in range(1, n):
-        x[i] = phi * x[i - 1] + e[i]
-    return x
+    e[0] /= np.sqrt(1 - phi**2)
+    return lfilter([1.0], [1.0, -phi], e)  # the recursion above, bit for bit, without a Python loop
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.9, 0.98])
@@ -40,12 +39,36 @@ def test_the_error_of_the_mean_of_ar1_series_is_right_within_20_percent(phi):
         assert np.mean(taus) == pytest.approx((1 + phi) / (1 - phi), rel=0.2)
 
 
+#: Draws of the false-alarm check: a binomial rate from 1000 draws has a standard deviation of 0.007 at 5 %.
+DRIFT_DRAWS = 1000
+
+
 def test_the_drift_flag_fires_on_a_trend_and_at_its_nominal_rate_on_a_stationary_series():
+    """On stationary AR(1) series (tau = 19 rows): given the true tau, the slope's z-score is a unit normal and
+    the flag fires at 5 %; with tau estimated from the residuals (Sokal's window, biased low), a little more
+    often.  A threshold at the 10 % level (z = 1.645) fails both checks."""
     rng = np.random.default_rng(5)
     x = np.linspace(0.15, 0.30, 3000)
-    alarms = [uncertainty.drift(x, ar1(rng, x.size, 0.9))["drifting"] for _ in range(300)]
-    rate = float(np.mean(alarms))
-    assert 0.01 <= rate <= 0.12, rate  # nominal 0.05; 300 draws give +-0.025 (2 sigma)
+    phi = 0.9
+    z_true, z_estimated = [], []
+    for _ in range(DRIFT_DRAWS):
+        y = ar1(rng, x.size, phi)
+        known = uncertainty.drift(x, y, tau=(1 + phi) / (1 - phi))
+        estimated = uncertainty.drift(x, y)
+        assert known["drifting"] == (abs(known["slope"]) > 1.96 * known["slope_sem"])
+        assert estimated["drifting"] == (abs(estimated["slope"]) > 1.96 * estimated["slope_sem"])
+        z_true.append(known["slope"] / known["slope_sem"])
+        z_estimated.append(estimated["slope"] / estimated["slope_sem"])
+    z_true, z_estimated = np.array(z_true), np.array(z_estimated)
+    # True tau: rate 0.035 and z spread 0.994 measured; binomial 99.9 % band around 0.05 for 1000 draws
+    # ([0.029, 0.073]), and the spread of 1000 unit normals to 3.3 of its 0.022 standard deviations.
+    low, high = stats.binom.ppf([0.0005, 0.9995], DRIFT_DRAWS, 0.05) / DRIFT_DRAWS
+    assert low <= np.mean(np.abs(z_true) > 1.96) <= high, np.mean(np.abs(z_true) > 1.96)
+    assert np.std(z_true) == pytest.approx(1.0, abs=0.075)
+    # Estimated tau: rate 0.065 here (0.068 +- 0.002 over 12000 draws of three seeds), z spread 1.067 (1.05-1.08).
+    rate = float(np.mean(np.abs(z_estimated) > 1.96))
+    assert 0.035 <= rate <= 0.09, rate
+    assert 0.95 <= np.std(z_estimated) <= 1.12, np.std(z_estimated)
     trend = ar1(rng, x.size, 0.9) * 0.01 - 0.3 * (x - x[0])  # q/p falling by 0.045 over the window
     out = uncertainty.drift(x, 0.28 + trend)
     assert out["drifting"]
@@ -73,12 +96,27 @@ def test_the_autocorrelation_time_is_emcees():
 
 
 def test_granscalp_status_flags_a_drifting_run(tmp_path):
-    """The drift flag reaches `granscalp status` (its flags column), and only for a drifting run."""
-    from granscalp import state, status, store
+    """The drift flag reaches `granscalp status` (its flags column), and only for a drifting run: a campaign of
+    two completed runs whose results differ only in qp_drifting, read by the command."""
+    import json
 
-    for name, drifting in (("steady", False), ("drifting", True)):
+    import yaml
+
+    from granscalp import state, store
+
+    from .conftest import invoke
+
+    names = {"steady": False, "drifting": True}
+    (tmp_path / "campaign.yaml").write_text(yaml.safe_dump({"runs": [{"run_id": name} for name in names]}))
+    for name, drifting in names.items():
         run_dir = tmp_path / name
         run_dir.mkdir()
         summary = {"qp_drifting": drifting, "strain_reached": 0.25}
         store.write_run(run_dir / state.RESULT_FILE, {"summary": summary}, [], {})
-        assert status.completed_facts(run_dir) == (0.25, "drifting" if drifting else "")
+        state.write_status(run_dir, status=state.RunState.COMPLETED.value)
+    result = invoke("status", str(tmp_path), "--format", "json")
+    assert result.exit_code == 0, result.output
+    rows = {row["run_id"]: row for row in json.loads(result.output)}
+    assert {name: rows[name]["status"] for name in names} == {"steady": "completed", "drifting": "completed"}
+    assert {name: rows[name]["flags"] for name in names} == {"steady": "", "drifting": "drifting"}
+    assert {name: rows[name]["axial_strain"] for name in names} == {"steady": 0.25, "drifting": 0.25}
