@@ -5,7 +5,9 @@ from __future__ import annotations
 import pytest
 from click.testing import CliRunner
 
+from granscalp import config
 from granscalp.cli import main
+from granscalp.config import ConfigError
 
 OK = "sweep:\n  grid:\n    s: [0.2, 0.5]\n"
 BIG = (
@@ -128,5 +130,23 @@ def test_bad_command_lines(tmp_path, args, fragments):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_table_size():
-    assert len(CASES) + len(OTHER) >= 30
+#: Fields checked only in the study they belong to: accuracy.tolerances only with accuracy.knobs (test_accuracy).
+UNCHECKED_ALONE = {"accuracy.tolerances"}
+
+
+def test_every_field_of_every_section_refuses_a_mapping_naming_its_key():
+    """Beyond the table: each field of each section (read from the config's own dataclasses, not listed here),
+    given a mapping where it expects a value, is refused in one line that names the dotted key."""
+    fields = [(name, key) for name, cls in config.SECTIONS.items() for key in config.defaults(cls)]
+    assert len(fields) >= 80  # 89 fields today: the loop below is not over an empty schema
+    for name, key in fields:
+        dotted = f"{name}.{key}"
+        if dotted in UNCHECKED_ALONE:
+            continue
+        raw = {"sweep": {"grid": {"s": [0.2, 0.5]}}}
+        raw.setdefault(name, {})[key] = {"nested": 1}
+        with pytest.raises(ConfigError) as exc:
+            config.from_dict(raw)
+        message = str(exc.value)
+        assert dotted in message, (dotted, message)
+        assert "\n" not in message, (dotted, message)
