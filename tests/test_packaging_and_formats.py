@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import sysconfig
@@ -139,11 +141,34 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
     assert list((tmp_path / "out").glob("*/result.h5"))
 
 
+def _packing_key_by_hand(params: dict) -> str:
+    """The packing key as its definition states it, computed here with hashlib: the first 16 hex digits of the
+    SHA-256 of the sorted, spaceless JSON of the preparation's sections without their shear-only keys (and without
+    compaction.reuse), with the SHA-256 of the engine's files (read from the source tree) beside them."""
+    sections = ("sample", "material", "effects", "compaction", "loading", "engine")
+    prep = {
+        name: {k: v for k, v in params[name].items() if k not in scene.SHEAR_ONLY.get(name, set()) and k != "reuse"}
+        for name in sections
+    }
+    digest = hashlib.sha256()
+    for name in engine.SCRIPT_FILES:
+        digest.update((ROOT / "yade_scripts" / name).read_bytes())
+    prep["engine_script_sha256"] = digest.hexdigest()
+    text = json.dumps(prep, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def test_a_dry_run_names_the_packing_key_the_run_will_use(tmp_path):
     result = invoke("sweep", str(TINY), "--dry-run", "--out", str(tmp_path / "out"))
     assert result.exit_code == 0, result.output
-    spec = sweep.expand(config.load(TINY))[0]
-    assert f"packing {campaign.engine_input(tmp_path / 'out', spec)['packing']['key']}" in result.output
+    specs = sweep.expand(config.load(TINY))
+    # One scene line per distinct scene: both runs of tiny.yaml have one scene (s changes only the diameters).
+    printed = dict(re.findall(r"^scene of (\S+): .*; packing ([0-9a-f]{16})$", result.output, re.MULTILINE))
+    assert list(printed) == [specs[0].run_id], result.output
+    assert printed[specs[0].run_id] == _packing_key_by_hand(specs[0].params)
+    for spec in specs:  # the key each run will use is the one defined
+        assert campaign.engine_input(tmp_path / "out", spec)["packing"]["key"] == _packing_key_by_hand(spec.params)
+    assert len({_packing_key_by_hand(spec.params) for spec in specs}) == 2  # s differs: so do the packings
     assert not (tmp_path / "out").exists()
 
 
