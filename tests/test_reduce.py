@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from emcee.autocorr import integrated_time
 
-from granscalp import reduce, store, uncertainty
+from granscalp import reduce, store
 
 
 def square_lattice(n: int, d: float, fx: float, fy: float) -> dict:
@@ -129,15 +130,21 @@ def test_steady_state_from_the_dense_series_and_fabric_from_the_snapshots():
     strain = np.linspace(0, 0.3, 31)
     qp = np.where(strain < 0.15, 0.5, 0.28) + np.where(np.arange(31) % 2 == 0, 0.01, -0.01)
     dense_strain = np.linspace(0, 0.3, 3001)
-    dense_qp = np.where(dense_strain < 0.15, 0.5, 0.3) + 0.01 * np.sin(np.arange(3001))
+    # A wave of 40 rows in the dense series: correlated rows (tau 3.15 rows by emcee), so the error of the mean
+    # is not the plain std / sqrt(n) (the former sin(row) was anti-correlated: tau floored at 1).
+    dense_qp = np.where(dense_strain < 0.15, 0.5, 0.3) + 0.01 * np.sin(2 * np.pi * np.arange(3001) / 40)
     out = reduce.steady_state(_table(strain, qp), _table(dense_strain, dense_qp), 0.15)
     window = dense_qp[dense_strain >= 0.15 - 1e-9]
     assert out["n_steady"] == 16
     assert out["n_series_steady"] == len(window)
     assert out["qp_star"] == pytest.approx(window.mean())
     assert out["qp_star_snapshots"] == pytest.approx(qp[strain >= 0.15 - 1e-9].mean())
-    assert out["qp_star_sem"] == pytest.approx(uncertainty.mean_error(window)["sem"])
-    assert out["qp_star_n_eff"] == pytest.approx(len(window) / out["qp_star_tau_rows"])
+    # The error of the mean with emcee's integrated autocorrelation time (Sokal's window, c = 5), not ours.
+    tau = integrated_time(window, c=5, tol=0, quiet=True)[0]
+    assert tau > 2  # 3.15 measured: the correlation matters
+    assert out["qp_star_tau_rows"] == pytest.approx(tau, rel=1e-9)
+    assert out["qp_star_sem"] == pytest.approx(window.std(ddof=1) * np.sqrt(tau / len(window)), rel=1e-9)
+    assert out["qp_star_n_eff"] == pytest.approx(len(window) / tau, rel=1e-9)
     assert not out["qp_drifting"]
     assert out["steady_start_detected"] == pytest.approx(0.15, abs=0.01)
     assert out["qp_peak"] == pytest.approx(0.51, abs=1e-3)
