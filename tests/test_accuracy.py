@@ -9,8 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from scipy import stats
 
-from granscalp import accuracy, config, points, sweep
+from granscalp import accuracy, config, sweep
 from granscalp.config import ConfigError
 
 from .conftest import invoke
@@ -146,9 +147,11 @@ def test_a_tolerance_is_priced_with_the_seeds_it_needs_counting_any_measured_bia
     priced = accuracy.price(table, [0.02], ["s"]).iloc[0]
     # N = 200 is off by 0.03 > 0.02: out.  N = 400 and I = 4e-3 share one N: their sd is pooled.
     pooled = math.sqrt((0.012**2 + 0.016**2) / 2)
-    k = next(n for n in range(2, 999) if points.half_width(pooled, n) <= 0.02 - 0.004)
-    m = next(n for n in range(2, 999) if points.half_width(0.01, n) <= 0.02)
-    q = next(n for n in range(2, 999) if points.half_width(pooled, n) <= 0.02 - 0.019)
+
+    def seeds(sd, budget):  # fewest seeds whose 95 % half-width t_{0.975, n-1} sd / sqrt(n) fits the budget
+        return next(n for n in range(2, 999) if stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n) <= budget)
+
+    k, m, q = seeds(pooled, 0.02 - 0.004), seeds(0.01, 0.02), seeds(pooled, 0.02 - 0.019)
     assert priced["reference_seeds"] == k
     assert priced["reference_cpu_s"] == pytest.approx(20.0 * k)
     assert priced["priced_cpu_s"] == pytest.approx(min(20.0 * k, 40.0 * m, 5.0 * q))
