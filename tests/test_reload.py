@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from granscalp.yade_scripts.contract import HISTORY_COLUMNS
 
-from granscalp import store
+from granscalp import reduce, store
 
 from .conftest import SHORT, sweep_summary
 
@@ -55,3 +55,21 @@ def test_contacts_with_history_are_kept_as_loaded(tmp_path):
     (run_dir,) = [p.parent for p in out.glob("*/result.h5")]
     assert json.loads((run_dir / "engine.json").read_text())["contacts_redetected"] is False
     assert np.isfinite(table["qp_star"]).all()
+    # The compacted snapshot is the packing as saved (and loaded for the shear): it holds tangential forces,
+    # sum |f_t| / sum |f_n| = 0.051 measured (the 0.1 friction's limit reached on its contacts).
+    snap = store.read_snapshots(run_dir)[0]
+    assert snap["stage"] == "compaction"
+    grains = snap["contacts"][snap["contacts"]["wall"] == 0]
+    assert np.abs(grains["ft"]).sum() / np.abs(grains["fn"]).sum() > 0.02
+    # The first row of shear, one step after the load, is the stress of those contacts with their tangential
+    # forces (2e-5 p apart on sxx and sxy, measured), not of their normal forces alone (1.2e-3 and 1.6e-3 p).
+    # syy is left out: the driven walls start at that step.
+    with_ft = reduce.snapshot_row(snap)
+    normal = snap["contacts"].assign(
+        fx=snap["contacts"]["fn"] * snap["contacts"]["nx"], fy=snap["contacts"]["fn"] * snap["contacts"]["ny"], ft=0.0
+    )
+    without_ft = reduce.snapshot_row({**snap, "contacts": normal})
+    first = _shear_rows(run_dir).iloc[0]
+    for column in ("sxx", "sxy"):
+        assert abs(first[column] - with_ft[column]) < 1e-4 * with_ft["p"], column
+        assert abs(first[column] - without_ft[column]) > 5e-4 * with_ft["p"], column

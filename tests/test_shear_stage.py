@@ -154,16 +154,37 @@ def test_the_dense_series_is_the_reduction_of_the_exported_contacts(friction_swe
                 assert engine[k] == pytest.approx(row[name], abs=1e-9 * row["p"]), (snap["index"], name)
 
 
+def _first_autocorrelation_peak(history: pd.DataFrame, start_strain: float) -> float:
+    """The breathing period (steps) estimated apart from the reduction: the lag of the first peak of the
+    autocorrelation of the driven walls' force (detrended) over the steady window of the dense series."""
+    from scipy.signal import find_peaks
+
+    rows = history[(history["stage"].astype(str) == "shear") & (history["strain"] >= start_strain)]
+    steps = rows["step"].to_numpy(dtype=float)
+    force = (rows["f_top"] - rows["f_bottom"]).to_numpy()
+    x = force / force.mean() - 1.0
+    x = x - np.polyval(np.polyfit(steps - steps[0], x, 1), steps - steps[0])
+    acf = np.correlate(x, x, "full")[x.size - 1 :]
+    peaks, _ = find_peaks(acf)
+    return float(peaks[0] * np.median(np.diff(steps)))
+
+
 def test_time_averaged_wall_and_contact_stresses_agree(friction_sweep):
     """Averaged over the same rows of the dense series (many breathing periods), boundary and contact
     stresses agree on the normal components; the instantaneous gap is larger and reported apart."""
-    _, table = friction_sweep
+    out, table = friction_sweep
     assert (table["p_gap_steady"].abs() < 0.02).all(), table["p_gap_steady"]
     assert (table["sxx_gap_steady"].abs() < 0.03).all(), table["sxx_gap_steady"]
     assert (table["syy_gap_steady"].abs() < 0.03).all(), table["syy_gap_steady"]
     assert (table["stress_gap_rms"] >= table["p_gap_steady"].abs()).all()
-    assert (table["wave_period_steps"] > 0).all()
-    assert (table["series_points_per_period"] >= 2).all()
+    # The wave's period: 740 and 673 steps measured (mu = 0.4, 0.3); the autocorrelation of the driven walls'
+    # force peaks first at 800 and 700 steps (8 % and 4 % apart): 25 % asserted.  The dense series samples it
+    # every HISTORY_PERIOD steps (7.4 and 6.7 rows a period).
+    start = float(dict(item.split("=", 1) for item in SHORT[1::2])["loading.steady_state_start"])
+    for _, row in table.iterrows():
+        history = store.read_table(out / row["run_id"] / "result.h5", "history")
+        assert row["wave_period_steps"] == pytest.approx(_first_autocorrelation_peak(history, start), rel=0.25)
+        assert row["series_points_per_period"] == pytest.approx(row["wave_period_steps"] / HISTORY_PERIOD, rel=1e-9)
 
 
 def test_a_failure_that_arises_only_in_shear_is_caught_in_shear(tmp_path):
