@@ -8,7 +8,6 @@ packing (the threads are not part of the preparation key).  No time is asserted,
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -63,14 +62,15 @@ def test_the_configured_threads_reach_the_engine_and_share_one_packing(thread_sw
 
 
 def test_peak_memory_of_the_engine_is_recorded_and_plausible(thread_sweep):
-    physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    """YADE's interpreter with its modules loaded: 257 and 258 MB measured (1 and 2 threads, 200 disks; the
+    scene's tables hold 0.07 MB), so 100-800 MB: a record in bytes (not kB or pages) of a process that loaded
+    YADE."""
     for run_dir in thread_sweep.values():
         info = _info(run_dir)
         snap = store.read_snapshot(run_dir / "snapshots" / "snap_0000.npz")
         arrays = snap["contacts"].memory_usage(index=False).sum() + snap["bodies"].memory_usage(index=False).sum()
-        # An interpreter with numpy and YADE loaded holds tens of MB, far more than this scene's tables.
-        assert info["peak_rss_bytes"] > max(arrays, 20e6), info["peak_rss_bytes"]
-        assert info["peak_rss_bytes"] < physical
+        assert arrays < 1e6  # 0.07 MB measured: the scene does not make the peak
+        assert 100e6 < info["peak_rss_bytes"] < 800e6, info["peak_rss_bytes"]
 
 
 def test_each_stage_records_what_it_exported(thread_sweep):
