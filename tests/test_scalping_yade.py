@@ -11,7 +11,7 @@ import pytest
 import yaml
 from scipy import stats
 
-from granscalp import compare, grading
+from granscalp import compare, grading, store
 
 from .conftest import ROOT, invoke, shared
 
@@ -48,13 +48,27 @@ def test_every_variant_completes_with_the_count_its_box_gives(scalping_campaign)
     assert (table["status"] == "completed").all()
     assert (table["curve"] == "rockfill").all()
     doc = yaml.safe_load((scalping_campaign / "campaign.yaml").read_text())
+    curve_d_max = pd.read_csv(ROOT / "configs" / "curves" / "rockfill.csv", comment="#")["size_mm"].max() / 1e3
     for run in doc["runs"]:
         sample = run["params"]["sample"]
         row = table[table["run_id"] == run["run_id"]].iloc[0]
-        assert row["n_particles"] == grading.disk_count(sample)  # the engine got the box's count
         result = json.loads((scalping_campaign / run["run_id"] / "params.json").read_text())
         assert result["sample"]["grading"]["name"] == "rockfill"
-        # The simulated disks follow the modified curve: none above its d_max (scalped), as sampled.
+        # d_max of the modified curve from the config alone: the scalping size, else the curve's, over the scale.
+        d_max = (sample["scalp_above"] or curve_d_max) / sample["scale_factor"]
+        width = sample["device_width"] or sample["box_width_in_dmax"] * d_max
+        snap = store.read_snapshot_h5(scalping_campaign / run["run_id"] / "result.h5", "0000")
+        assert snap["stage"] == "compaction"
+        # The exported disks follow the modified curve: none above its d_max (scalped), and the largest near it
+        # (0.955-0.999 d_max measured over the 10 runs: at least 0.85 d_max).
+        diameters = 2.0 * snap["bodies"]["r"].to_numpy()
+        assert d_max * 0.85 <= diameters.max() <= d_max * (1 + 1e-9), (run["run_id"], diameters.max(), d_max)
+        # The engine got the box's count: the compacted box is as wide as asked, to the scatter of the solid
+        # fraction the count assumes (0.84): -2.9 % to +6.9 % measured over the 10 runs, 15 % asserted.
+        walls = snap["walls"]
+        compacted = walls["x_right"] - walls["x_left"]
+        assert compacted == pytest.approx(width, rel=0.15), (run["run_id"], compacted, width)
+        assert len(diameters) == row["n_particles"]
         assert row["psd_fit_error"] < 0.1
 
 
