@@ -61,7 +61,7 @@ def test_the_drift_flag_fires_on_a_trend_and_at_its_nominal_rate_on_a_stationary
         z_estimated.append(estimated["slope"] / estimated["slope_sem"])
     z_true, z_estimated = np.array(z_true), np.array(z_estimated)
     # True tau: rate 0.035 and z spread 0.994 measured; binomial 99.9 % band around 0.05 for 1000 draws
-    # ([0.029, 0.073]), and the spread of 1000 unit normals to 3.3 of its 0.022 standard deviations.
+    # ([0.029, 0.074]), and the spread of 1000 unit normals to 3.3 of its 0.022 standard deviations.
     low, high = stats.binom.ppf([0.0005, 0.9995], DRIFT_DRAWS, 0.05) / DRIFT_DRAWS
     assert low <= np.mean(np.abs(z_true) > 1.96) <= high, np.mean(np.abs(z_true) > 1.96)
     assert np.std(z_true) == pytest.approx(1.0, abs=0.075)
