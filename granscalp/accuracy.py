@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from . import campaign, points, replicates, state, store
-from .config import POSITIVE, Accuracy, Config, Sweep, check_sweep
+from .config import Accuracy, Config, Sweep, check_sweep
 from .errors import ConfigError
 from .sweep import point_key
 from .yade_scripts import kinematics
@@ -94,11 +94,6 @@ def knob_rows(accuracy: Accuracy, sections: dict) -> dict[str, list]:
     knobs = accuracy.knobs
     if not isinstance(knobs, dict) or not knobs:
         raise ConfigError(f"accuracy.knobs: expected a mapping of parameter -> list of values, got {knobs!r}")
-    tolerances = accuracy.tolerances
-    if not isinstance(tolerances, (list, tuple)) or not tolerances:
-        raise ConfigError(f"accuracy.tolerances: expected a non-empty list of numbers > 0, got {tolerances!r}")
-    for i, tol in enumerate(tolerances):
-        POSITIVE(tol, f"accuracy.tolerances[{i}]")
     for key, values in knobs.items():
         if not isinstance(values, list) or len(values) < 2:
             raise ConfigError(f"accuracy.knobs.{key}: expected a list of at least 2 values, got {values!r}")

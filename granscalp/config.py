@@ -123,6 +123,20 @@ class Flag:
 
 
 @dataclass(frozen=True)
+class Numbers:
+    """A non-empty list of numbers, each checked by ``each``."""
+
+    each: Number
+
+    def __call__(self, value: Any, key: str) -> Any:
+        if isinstance(value, tuple):
+            value = list(value)
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{key}: expected a non-empty list, each {self.each.describe()}, got {value!r}")
+        return [self.each(v, f"{key}[{i}]") for i, v in enumerate(value)]
+
+
+@dataclass(frozen=True)
 class Subset:
     """A list of distinct names from a fixed set, with some of them required."""
 
@@ -380,7 +394,7 @@ class Accuracy:
     """
 
     knobs: dict | None = _f(None, None, "run parameter -> values, cheapest first, most accurate last")
-    tolerances: list = _f((0.02, 0.01), None, "95 % errors on (q/p)* the study prices (absolute)")
+    tolerances: list = _f((0.02, 0.01), Numbers(POSITIVE), "95 % errors on (q/p)* the study prices (absolute)")
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,9 @@
   (``loading.target_ci``) uses the very lines the host reports with.
 * Drift: the least-squares slope of the series against its abscissa (axial strain), with its standard
   error inflated by tau of the residuals; ``drifting`` when the slope is more than 1.96 standard errors
-  from zero (5 % nominal false-alarm rate, tested).
+  from zero: a 5 % nominal false-alarm rate, measured 6.8 +- 0.2 % on stationary AR(1) series (tau = 19
+  rows, n = 3000, 12,000 draws) because tau is estimated from the residuals (4.3-5 % with the true tau;
+  tests/test_uncertainty.py).
 """
 
 from __future__ import annotations

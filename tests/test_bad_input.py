@@ -130,10 +130,6 @@ def test_bad_command_lines(tmp_path, args, fragments):
     assert list(tmp_path.iterdir()) == []
 
 
-#: Fields checked only in the study they belong to: accuracy.tolerances only with accuracy.knobs (test_accuracy).
-UNCHECKED_ALONE = {"accuracy.tolerances"}
-
-
 def test_every_field_of_every_section_refuses_a_mapping_naming_its_key():
     """Beyond the table: each field of each section (read from the config's own dataclasses, not listed here),
     given a mapping where it expects a value, is refused in one line that names the dotted key."""
@@ -141,8 +137,6 @@ def test_every_field_of_every_section_refuses_a_mapping_naming_its_key():
     assert len(fields) >= 80  # 89 fields today: the loop below is not over an empty schema
     for name, key in fields:
         dotted = f"{name}.{key}"
-        if dotted in UNCHECKED_ALONE:
-            continue
         raw = {"sweep": {"grid": {"s": [0.2, 0.5]}}}
         raw.setdefault(name, {})[key] = {"nested": 1}
         with pytest.raises(ConfigError) as exc:
