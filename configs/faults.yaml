@@ -1,12 +1,12 @@
-# Small runs (300 disks, 3 % axial strain, a few seconds each) for the fault and Slurm tests.
+# Small runs (300 disks, 1.5 % axial strain, a few seconds each) for the fault and Slurm tests.
 campaign:
   name: faults
 sample:
   n_particles: 300
 loading:
-  axial_strain: 0.03
+  axial_strain: 0.015
   export_interval: 0.005
-  steady_state_start: 0.015
+  steady_state_start: 0.0075
 sweep:
   grid:
     s: [0.3, 0.6]

@@ -116,13 +116,14 @@ def test_a_refused_run_never_starts(tmp_path):
 
 def test_same_seed_and_settings_give_bitwise_identical_exports(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    sweep_cmd(a, "--set", "sweep.grid.s=[0.6]")
-    sweep_cmd(b, "--set", "sweep.grid.s=[0.6]")
+    small = ["--set", "sample.n_particles=100"]  # determinism needs no size
+    sweep_cmd(a, "--set", "sweep.grid.s=[0.6]", *small)
+    sweep_cmd(b, "--set", "sweep.grid.s=[0.6]", *small)
     (run_a,) = [p.parent for p in a.glob("*/result.h5")]
     (run_b,) = [p.parent for p in b.glob("*/result.h5")]
     assert snapshot_bytes(run_a) == snapshot_bytes(run_b)
     other = tmp_path / "other_seed"
-    sweep_cmd(other, "--set", "sweep.grid.s=[0.6]", "--set", "sample.seed=2")
+    sweep_cmd(other, "--set", "sweep.grid.s=[0.6]", *small, "--set", "sample.seed=2")
     (run_c,) = [p.parent for p in other.glob("*/result.h5")]
     assert snapshot_bytes(run_c) != snapshot_bytes(run_a), "the check can fail"
 
@@ -178,9 +179,10 @@ def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
     # Contact against wall stress, time-averaged over the same rows of the dense series.  Component by
     # component: q from the walls leaves out the boundary's shear stress (off-centre wall forces), which at
     # 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
-    assert (done["p_gap_steady"].abs() < 0.03).all()
-    assert (done["sxx_gap_steady"].abs() < 0.03).all()
-    assert (done["syy_gap_steady"].abs() < 0.03).all()
+    # Measured: |p gap| <= 8e-4, |sxx gap| <= 2.1e-3, |syy gap| <= 3.4e-4 over the seven cases.
+    assert (done["p_gap_steady"].abs() < 0.005).all(), done["p_gap_steady"]
+    assert (done["sxx_gap_steady"].abs() < 0.01).all(), done["sxx_gap_steady"]
+    assert (done["syy_gap_steady"].abs() < 0.005).all(), done["syy_gap_steady"]
     # Every periodic task ran in every stage of every completed case (made packings: compaction and shear).
     for run_id in done["run_id"]:
         runs = store.read_attrs(out / run_id / "result.h5")["task_runs"]

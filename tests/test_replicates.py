@@ -9,7 +9,7 @@ from scipy import stats
 
 from granscalp import config, replicates, sweep
 
-from .conftest import SHORT, TINY, invoke, sweep_summary
+from .conftest import SHORT, TINY, copy_packings, invoke, sweep_summary
 
 
 def test_seeds_needed_is_the_smallest_count_whose_t_interval_fits():
@@ -61,7 +61,7 @@ def test_bad_replicate_settings_are_refused_in_one_line(overrides, message):
 @pytest.mark.slow
 def test_a_point_above_its_target_gets_seeds_until_the_cap_and_a_rerun_adds_none(tmp_path, yade_available):
     out = tmp_path / "c"
-    args = [*SHORT, "--set", "sweep.grid.s=[0.5]", "--set", "sample.n_particles=150", "--jobs", "2"]
+    args = [*SHORT, "--set", "sweep.grid.s=[0.5]", "--set", "sample.n_particles=100", "--jobs", "2"]
     # The seed scatter of (q/p)* over so short a shear is far above 1e-4: the point grows 2 -> 4 -> 5 (cap).
     target = ["--set", "sweep.replicates=2", "--set", "sweep.target_ci=1e-4", "--set", "sweep.max_replicates=5"]
     table = sweep_summary(out, *args, *target)
@@ -82,6 +82,7 @@ def test_a_point_above_its_target_gets_seeds_until_the_cap_and_a_rerun_adds_none
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/result.h5")} == mtimes, "nothing re-ran"
     # A target the two first seeds already meet adds nothing.
     loose = tmp_path / "loose"
+    copy_packings(out, loose)  # the same seeds' packings: the loose campaign only shears
     table = sweep_summary(loose, *args, "--set", "sweep.replicates=2", "--set", "sweep.target_ci=1.0")
     assert sorted(table["seed"]) == [1, 2]
     assert bool(pd.read_csv(loose / "points.csv").iloc[0]["target_met"])
