@@ -27,6 +27,12 @@ def thread_sweep(tmp_path_factory, yade_available):
             *SHORT,
             "--set",
             "sample.n_particles=200",
+            "--set",  # a short shear: what is recorded needs no length, and a 2-thread engine beside another
+            "loading.axial_strain=0.006",  # test's crawls (OpenMP threads wait on each other every step)
+            "--set",
+            "loading.steady_state_start=0.003",
+            "--set",
+            "loading.export_interval=0.002",
             "--set",
             "sweep.grid={s: [0.5], engine.threads: [1, 2]}",
             "--jobs",

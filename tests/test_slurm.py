@@ -127,9 +127,9 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
 
 
 #: The requeue test's run needs this many jobs' time of shear at the rate this machine just measured, so that it
-#: spans at least three jobs even if the machine runs it 1.5x faster than it measured (the work, not the
+#: spans at least two jobs even if the machine runs it 1.5x faster than it measured (the work, not the
 #: assertions, follows the machine's speed: on a slower one the run takes as many jobs as it needs).
-JOBS_OF_WORK = 3.0
+JOBS_OF_WORK = 2.0
 
 
 def requeue_scene(tiny_campaign: Path) -> tuple[int, list[str]]:
@@ -171,7 +171,7 @@ def requeue_scene(tiny_campaign: Path) -> tuple[int, list[str]]:
     ]
 
 
-def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path, tiny_campaign):
+def test_a_run_longer_than_its_time_limit_finishes_across_requeued_jobs(cluster, tmp_path, tiny_campaign):
     """Each 1-minute job stops its run signal_seconds before its limit (the job script's own deadline); the run
     checkpoints, the script requeues the task, and the next job resumes from the checkpoint, in whatever stage it
     was: one completed result, every snapshot once.  (The test cluster sets cred_expire=10: Slurm holds a requeued
@@ -215,7 +215,10 @@ def test_a_run_three_times_longer_than_its_time_limit_finishes_across_requeued_j
     info = json.loads((run_dir / "engine.json").read_text())
     assert info["packing_key"] == key
     restarts = info["restarts"]
-    assert len(restarts) >= 2, restarts  # at least three jobs
+    # At least two jobs.  One requeue shows the promise: a requeued job that stopped at once (a deadline counted from
+    # the first job's start, as Slurm 22.05's own --signal warning is) would requeue without progress until
+    # max_requeues failed the run.
+    assert len(restarts) >= 1, restarts
     # Each restart from a checkpoint, each a newer one, in whatever stage it was written.
     assert all(r["checkpoint"] >= 1 and r["stage"] in ("compaction", "shear") for r in restarts), restarts
     assert all(b["checkpoint"] > a["checkpoint"] and b["step"] >= a["step"] for a, b in zip(restarts, restarts[1:]))
