@@ -30,18 +30,19 @@ from .conftest import TINY, WAIT_S, copy_packings, engine_info, shared, snapshot
 from .test_faults import alive, wait_for
 
 pytestmark = pytest.mark.slow
-# One run of 200 disks sheared to 12 % (about 40,000 steps), a checkpoint every 0.3 s (dozens in the shear).
+# One run of 200 disks sheared to 4 % (about 13,000 steps), a checkpoint every 0.3 s (a dozen or more in the shear;
+# the tests freeze the engine at the checkpoint they need, so they need no more).
 SCENE = [
     "--set",
     "sweep.grid.s=[0.5]",
     "--set",
     "sample.n_particles=200",
     "--set",
-    "loading.axial_strain=0.12",
+    "loading.axial_strain=0.04",
     "--set",
-    "loading.steady_state_start=0.05",
+    "loading.steady_state_start=0.02",
     "--set",
-    "loading.export_interval=0.01",
+    "loading.export_interval=0.004",
     "--set",
     "execution.checkpoint_minutes=0.005",
 ]
