@@ -70,7 +70,8 @@ def test_rolling_resistance_raises_the_steady_shear_strength(tmp_path):
 
 def test_shear_sweep_compacts_once_and_reuse_is_bitwise_identical_to_fresh(tmp_path):
     shared = tmp_path / "shared"
-    sweep(shared, *SHORT, "--set", "sweep.grid={material.friction: [0.3, 0.4]}", "--jobs", "1")
+    small = ["--set", "sample.n_particles=150"]  # reuse needs no size
+    sweep(shared, *SHORT, *small, "--set", "sweep.grid={material.friction: [0.3, 0.4]}", "--jobs", "1")
     info = engine_info(shared)
     assert sorted(i["packing"] for i in info.values()) == ["made", "reused"]
     assert len({i["packing_key"] for i in info.values()}) == 1
@@ -78,7 +79,7 @@ def test_shear_sweep_compacts_once_and_reuse_is_bitwise_identical_to_fresh(tmp_p
     reused_id = next(k for k, i in info.items() if i["packing"] == "reused")
 
     fresh = tmp_path / "fresh"
-    sweep(fresh, *SHORT, "--set", "sweep.grid={material.friction: [0.4]}")
+    sweep(fresh, *SHORT, *small, "--set", "sweep.grid={material.friction: [0.4]}")
     (fresh_id,) = engine_info(fresh)
     assert engine_info(fresh)[fresh_id]["packing"] == "made"
     assert fresh_id == reused_id, "same parameters, same run id"
@@ -94,8 +95,9 @@ def test_shear_sweep_compacts_once_and_reuse_is_bitwise_identical_to_fresh(tmp_p
 
 def test_changing_a_preparation_parameter_recompacts(tmp_path):
     out = tmp_path / "c"
-    sweep(out, *SHORT, "--set", "sweep.grid.s=[0.4]")
-    sweep(out, *SHORT, "--set", "sweep.grid.s=[0.4]", "--set", "compaction.stress_tolerance=0.02")
+    small = ["--set", "sample.n_particles=150"]  # a key needs no size
+    sweep(out, *SHORT, *small, "--set", "sweep.grid.s=[0.4]")
+    sweep(out, *SHORT, *small, "--set", "sweep.grid.s=[0.4]", "--set", "compaction.stress_tolerance=0.02")
     infos = engine_info(out)
     assert len(infos) == 2
     assert [i["packing"] for i in infos.values()] == ["made", "made"]
