@@ -38,7 +38,18 @@ def test_intervals_use_the_between_seed_scatter_or_say_they_could_not():
 @pytest.mark.slow
 def test_summary_by_point_pools_replicates(tmp_path, yade_available):
     out = tmp_path / "c"
-    runs = sweep_summary(out, *SHORT, "--set", "sweep.grid.s=[0.5]", "--set", "sweep.replicates=3", "--jobs", "2")
+    runs = sweep_summary(
+        out,
+        *SHORT,
+        "--set",
+        "sweep.grid.s=[0.5]",
+        "--set",
+        "sweep.replicates=3",
+        "--set",
+        "sample.n_particles=100",
+        "--jobs",
+        "2",
+    )  # pooling needs no size
     assert (runs["status"] == "completed").all()
     assert sorted(runs["seed"]) == [1, 2, 3]
     result = invoke("summary", str(out), "--by", "point", "--format", "csv")
