@@ -75,7 +75,11 @@ def base(tmp_path_factory, yade_available) -> Path:
 def pending(pid: int) -> int:
     """The signals pending for process ``pid`` (thread and process masks)."""
     mask = 0
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        raise AssertionError(f"engine {pid} ended before the warning reached it") from None
+    for line in text.splitlines():
         if line.startswith(("SigPnd:", "ShdPnd:")):
             mask |= int(line.split()[1], 16)
     return mask
@@ -107,7 +111,10 @@ def cancelled(tmp_path_factory, base) -> Path:
             os.kill(proc.pid, signal.SIGTERM)  # the batch shell only: the trap's path
             wait_for(lambda: pending(pid) & USR1_BIT, "SIGUSR1 forwarded to the frozen engine")
         finally:
-            os.kill(pid, signal.SIGCONT)
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
         output, _ = proc.communicate(timeout=WAIT_S)
         record = {"exit_code": proc.returncode, "output": output, "run_id": run_id}
         (folder / "task.json").write_text(json.dumps(record))
