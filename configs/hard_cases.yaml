@@ -2,17 +2,18 @@
 # with its reason, or (the forced blow-up) is stopped by a guard as unstable.  ~2 min on 2 cores.
 #
 #  case              s     b   N    kn/(p t)  p (Pa)  I      phi0  build     fixed dt  strain
+#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.02
+#  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.02
 #  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.04
 #  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.04
 #  near-monodisperse 0.02  1   400  1e4       1e4     1e-3   0.5   double    -         0.04
-#  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.02
 #  soft (refused)    0.5   1   300  1e2       1e4     1e-3   0.5   double    -         0.04
 #  low confinement   0.5   1   300  1e4       1e2     1e-3   0.5   double    -         0.04
 #  fast (refused)    0.5   1   300  1e4       1e4     0.1    0.5   double    -         0.04
 #  loose start       0.5   1   300  1e4       1e4     1e-3   0.2   double    -         0.04
 #  tiny (refused)    0.5   1   30   1e4       1e4     1e-3   0.5   double    -         0.04
-#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.02
 #  forced blow-up    0.5   1   300  1e4       1e4     1e-3   0.5   double    3.0       0.04
+#  (the longest first, so that the two jobs end together)
 campaign:
   name: hard_cases
   out: runs/hard_cases
@@ -26,13 +27,13 @@ execution:
   timeout_s: 1500
 sweep:
   zip:
-    sample.size_span:            [0.9,   0.6,   0.02,  0.5,   0.5,   0.5,   0.5,   0.5,   0.5,   0.5,      0.5]
-    sample.shape_b:              [1,     5,     1,     1,     1,     1,     1,     1,     1,     1,        1]
-    sample.n_particles:          [300,   400,   400,   150,   300,   300,   300,   300,   30,    100,      300]
-    material.stiffness_level:    [1.0e4, 1.0e4, 1.0e4, 1.0e6, 1.0e2, 1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e4,    1.0e4]
-    loading.confining_pressure:  [1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e2, 1.0e4, 1.0e4, 1.0e4, 1.0e4,    1.0e4]
-    loading.inertial_number:     [1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 0.1, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3]
-    sample.initial_solid_fraction: [0.5, 0.5,   0.5,   0.5,   0.5,   0.5,   0.5,   0.2,   0.5,   0.5,      0.5]
-    engine.build:                [double, double, double, double, double, double, double, double, double, float128, double]
-    engine.fixed_timestep:       [null,  null,  null,  null,  null,  null,  null,  null,  null,  null,     3.0]
-    loading.axial_strain:        [0.04,  0.04,  0.04,  0.02,  0.04,  0.04,  0.04,  0.04,  0.04,  0.02,     0.04]
+    sample.size_span:            [0.5, 0.5, 0.9, 0.6, 0.02, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+    sample.shape_b:              [1, 1, 1, 5, 1, 1, 1, 1, 1, 1, 1]
+    sample.n_particles:          [100, 150, 300, 400, 400, 300, 300, 300, 300, 30, 300]
+    material.stiffness_level:    [1.0e4, 1.0e6, 1.0e4, 1.0e4, 1.0e4, 1.0e2, 1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e4]
+    loading.confining_pressure:  [1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e4, 1.0e2, 1.0e4, 1.0e4, 1.0e4, 1.0e4]
+    loading.inertial_number:     [1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 1.0e-3, 0.1, 1.0e-3, 1.0e-3, 1.0e-3]
+    sample.initial_solid_fraction: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 0.5, 0.5]
+    engine.build:                [float128, double, double, double, double, double, double, double, double, double, double]
+    engine.fixed_timestep:       [null, null, null, null, null, null, null, null, null, null, 3.0]
+    loading.axial_strain:        [0.02, 0.02, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04]

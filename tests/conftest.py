@@ -7,6 +7,9 @@ import fcntl
 import json
 import os
 import shutil
+import signal
+import subprocess
+import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
@@ -160,3 +163,45 @@ def faults_packings(tmp_path_factory, yade_available) -> Path:
         assert done.returncode == 0, done.stderr
 
     return shared(tmp_path_factory, "faults_packings", make)
+
+
+def stopped(pid: int) -> bool:
+    """Every thread of process ``pid`` has stopped, or it is gone.  SIGSTOP takes effect on each thread when it
+    is next scheduled: a signal sent before that may be taken by a still running thread, unseen."""
+    try:
+        return all(
+            (task / "stat").read_text().rsplit(")", 1)[1].split()[0] in "Tt"
+            for task in Path(f"/proc/{pid}/task").iterdir()
+        )
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+
+
+def frozen_when(proc: subprocess.Popen, out: Path, condition, what: str):
+    """Poll until an engine of ``out`` runs; freeze it (SIGSTOP, every thread stopped) and evaluate
+    ``condition(run_dir)`` on the folder as it left it.  Return (run folder, engine pid, value) with the engine still
+    frozen once the value is true; else let it go on (SIGCONT) and poll again.  The caller kills or signals it,
+    then lets it go on."""
+    from granscalp import state
+
+    deadline = time.time() + WAIT_S
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"the process ended (exit code {proc.returncode}) before {what}: {proc.communicate()}")
+        for status_file in out.glob("*/status.json"):
+            st = state.read_status(status_file.parent)
+            if st.get("status") != "running" or not st.get("pid"):
+                continue
+            pid = st["pid"]
+            try:
+                os.kill(pid, signal.SIGSTOP)
+            except ProcessLookupError:
+                continue
+            while not stopped(pid):
+                time.sleep(0.001)
+            value = condition(status_file.parent)
+            if value:
+                return status_file.parent, pid, value
+            os.kill(pid, signal.SIGCONT)
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {WAIT_S:.0f} s waiting for {what}")

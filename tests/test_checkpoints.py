@@ -26,7 +26,7 @@ from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
 
-from .conftest import TINY, WAIT_S, copy_packings, engine_info, shared, snapshot_bytes
+from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
 from .test_faults import alive, wait_for
 
 pytestmark = pytest.mark.slow
@@ -86,31 +86,6 @@ def snapshot_strains(run_dir: Path) -> list[float]:
         with np.load(path) as z:
             strains.append(json.loads(str(z["meta"]))["strain"])
     return strains
-
-
-def frozen_when(proc: subprocess.Popen, out: Path, condition, what: str):
-    """Poll until an engine of ``out`` runs; freeze it (SIGSTOP) and evaluate ``condition(run_dir)`` on the
-    folder as it left it.  Return (run folder, engine pid, value) with the engine still frozen once the value is
-    true; else let it go on (SIGCONT) and poll again.  The caller kills or signals it, then lets it go on."""
-    deadline = time.time() + WAIT_S
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise AssertionError(f"the sweep ended (exit code {proc.returncode}) before {what}: {proc.stderr.read()}")
-        for status_file in out.glob("*/status.json"):
-            st = state.read_status(status_file.parent)
-            if st.get("status") != "running" or not st.get("pid"):
-                continue
-            pid = st["pid"]
-            try:
-                os.kill(pid, signal.SIGSTOP)
-            except ProcessLookupError:
-                continue
-            value = condition(status_file.parent)
-            if value:
-                return status_file.parent, pid, value
-            os.kill(pid, signal.SIGCONT)
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {WAIT_S:.0f} s waiting for {what}")
 
 
 def sealed_in(stage: str, snapshots_after: bool = False):

@@ -11,7 +11,7 @@ import pytest
 
 from granscalp import campaign, config, guards, state, store, sweep
 
-from .conftest import SHORT, invoke, snapshot_bytes, sweep_summary
+from .conftest import SHORT, engine_info, invoke, snapshot_bytes, sweep_summary
 
 pytestmark = pytest.mark.slow
 
@@ -121,7 +121,11 @@ def test_same_seed_and_settings_give_bitwise_identical_exports(tmp_path):
     sweep_cmd(b, "--set", "sweep.grid.s=[0.6]", *small)
     (run_a,) = [p.parent for p in a.glob("*/result.h5")]
     (run_b,) = [p.parent for p in b.glob("*/result.h5")]
-    assert snapshot_bytes(run_a) == snapshot_bytes(run_b)
+    assert snapshot_bytes(run_a) == snapshot_bytes(run_b)  # every array, with each snapshot's step and time
+    # ... and the steps each stage took: once read one short, now and then, as the engine paused inside a step.
+    steps = [{k: v for k, v in engine_info(r).items() if k.endswith("_steps")} for r in (run_a, run_b)]
+    assert set(steps[0]) == {"compaction_steps", "shear_steps"}
+    assert steps[0] == steps[1], steps
     other = tmp_path / "other_seed"
     sweep_cmd(other, "--set", "sweep.grid.s=[0.6]", *small, "--set", "sample.seed=2")
     (run_c,) = [p.parent for p in other.glob("*/result.h5")]

@@ -16,7 +16,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
 
-from .conftest import TINY, WAIT_S, copy_packings, engine_info, invoke, shared, snapshot_bytes
+from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, invoke, shared, snapshot_bytes
 
 pytestmark = pytest.mark.slow
 
@@ -147,43 +146,6 @@ def test_an_unstable_run_started_again_starts_from_nothing(tmp_path, base):
 
 
 # ------------------------------------------------------------------ a resumed compaction adopts a packing
-def stopped(pid: int) -> bool:
-    """Every thread of process ``pid`` has stopped (SIGSTOP takes effect when each is next scheduled), or it is
-    gone."""
-    try:
-        return all(
-            (task / "stat").read_text().rsplit(")", 1)[1].split()[0] in "Tt"
-            for task in Path(f"/proc/{pid}/task").iterdir()
-        )
-    except (FileNotFoundError, ProcessLookupError):
-        return True
-
-
-def frozen_when(proc: subprocess.Popen, out: Path, condition, what: str) -> tuple[Path, int]:
-    """Poll until the engine of ``out`` runs and, frozen (SIGSTOP, every thread stopped), its folder satisfies
-    ``condition(run_dir)``: return its folder and pid with the engine still frozen; else let it go on and poll
-    again."""
-    deadline = time.time() + WAIT_S
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise AssertionError(f"the process ended (exit code {proc.returncode}) before {what}: {proc.communicate()}")
-        for status_file in out.glob("*/status.json"):
-            st = state.read_status(status_file.parent)
-            if st.get("status") != "running" or not st.get("pid"):
-                continue
-            try:
-                os.kill(st["pid"], signal.SIGSTOP)
-            except ProcessLookupError:
-                continue
-            while not stopped(st["pid"]):
-                time.sleep(0.001)
-            if condition(status_file.parent):
-                return status_file.parent, st["pid"]
-            os.kill(st["pid"], signal.SIGCONT)
-        time.sleep(0.02)
-    raise AssertionError(f"timed out after {WAIT_S:.0f} s waiting for {what}")
-
-
 def test_a_resumed_compaction_adopts_the_packing_another_run_made_meanwhile(tmp_path, base):
     """A compaction stopped by a signal (checkpointed) while no packing exists; then another run of equal
     preparation makes it (copied in, as a second sweep would leave it); the resumed run loads that packing
@@ -201,7 +163,7 @@ def test_a_resumed_compaction_adopts_the_packing_another_run_made_meanwhile(tmp_
             (out / "packings").glob("*.yade.gz")
         )
 
-    run_dir, pid = frozen_when(proc, out, compacting, "an engine compacting")
+    run_dir, pid, _ = frozen_when(proc, out, compacting, "an engine compacting")
     os.kill(pid, signal.SIGTERM)
     os.kill(pid, signal.SIGCONT)
     proc.communicate(timeout=WAIT_S)

@@ -23,8 +23,8 @@ from granscalp.yade_scripts import checkpoint, contract
 from granscalp import campaign, config, engine, slurm, state
 from granscalp import sweep as sweeps
 
-from .conftest import TINY, WAIT_S, copy_packings, invoke, shared
-from .test_promises import BASE, base_campaign, frozen_when
+from .conftest import TINY, WAIT_S, copy_packings, frozen_when, invoke, shared
+from .test_promises import BASE, base_campaign
 
 pytestmark = pytest.mark.slow
 #: SIGUSR1's bit in /proc/<pid>/status's pending-signal masks.
@@ -106,7 +106,7 @@ def cancelled(tmp_path_factory, base) -> Path:
         script, run_id = job_script(out, base, "loading.axial_strain=0.04")
         proc = start_task(script, folder, restart_count=0)
         in_shear = lambda d: engine.read_progress(d).get("stage") == "shear"  # noqa: E731
-        _run_dir, pid = frozen_when(proc, out, in_shear, "an engine in shear")
+        _run_dir, pid, _ = frozen_when(proc, out, in_shear, "an engine in shear")
         try:
             os.kill(proc.pid, signal.SIGTERM)  # the batch shell only: the trap's path
             wait_for(lambda: pending(pid) & USR1_BIT, "SIGUSR1 forwarded to the frozen engine")

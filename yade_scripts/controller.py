@@ -121,7 +121,10 @@ class Controller:
                 O.run(end - O.iter)
             else:
                 break
-            while O.running:
+            # O.pause() from inside a step stops the loop at once, but the worker thread still ends that step
+            # (iter and time are advanced last): wait until it is outside the loop (subStep -1), else O.iter and
+            # O.time read here are one step short (seen: a run one step longer, a checkpoint one dt behind).
+            while O.running or O.subStep >= 0:
                 time.sleep(0.02)
             due, self.checkpoint_due = self.checkpoint_due, None
             if due is None:
