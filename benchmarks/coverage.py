@@ -3,10 +3,12 @@
     python -m benchmarks.coverage [--out runs/bench/coverage] [--jobs 2]
 
 Groups of 4 seeds (as `granscalp summary --by point` pools them) give t intervals; the benchmark counts how many
-of the 5 groups cover the mean of all 20, and how many of the 20 runs' own intervals (time-averaging only) do.
-Measured (README, loading.target_ci): 5 of 5 groups, 11 of 20 runs (the seed sd of (q/p)* is 2.4 times the runs'
-own errors at 200 disks).  A statistical property of the intervals, not a promise of the code (the point
-interval's formula is tested in tests/test_points.py): moved here from the test suite, where it cost 20 runs.
+of the 5 groups cover the mean of the other 16 seeds (a reference independent of the group), and how many of the
+20 runs' own intervals (time-averaging only) cover the mean of the other 19.  Measured with a reference that
+included each group's own seeds (README, loading.target_ci): 5 of 5 groups, 11 of 20 runs (the seed sd of (q/p)*
+is 2.4 times the runs' own errors at 200 disks).  A statistical property of the intervals, not a promise of the
+code (the point interval's formula is tested in tests/test_points.py): moved here from the test suite, where it
+cost 20 runs.
 Nothing is asserted; the table is printed and written to OUT/coverage.csv.
 """
 
@@ -49,8 +51,10 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     pooled = float(point["qp_star"])  # the mean of all 20, as points.csv pools it
     groups = values.reshape(5, 4)
     half = stats.t.ppf(0.975, 3) * groups.std(axis=1, ddof=1) / 2.0
-    group_covers = int((np.abs(groups.mean(axis=1) - pooled) <= half).sum())
-    run_covers = int((np.abs(runs["qp_star"] - pooled) <= runs["qp_star_ci95"]).sum())
+    others = (values.sum() - groups.sum(axis=1)) / (len(values) - 4)  # each group's reference: the other 16 seeds
+    group_covers = int((np.abs(groups.mean(axis=1) - others) <= half).sum())
+    own = runs["qp_star"].to_numpy()
+    run_covers = int((np.abs(own - (values.sum() - own) / (len(values) - 1)) <= runs["qp_star_ci95"]).sum())
     table = pd.DataFrame(
         {
             "pooled_qp_star": [pooled],

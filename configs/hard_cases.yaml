@@ -4,20 +4,21 @@
 #  case              s     b   N    kn/(p t)  p (Pa)  I      phi0  build     fixed dt  strain
 #  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.02
 #  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.02
-#  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.04
-#  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.04
-#  near-monodisperse 0.02  1   400  1e4       1e4     1e-3   0.5   double    -         0.04
-#  soft (refused)    0.5   1   300  1e2       1e4     1e-3   0.5   double    -         0.04
-#  low confinement   0.5   1   300  1e4       1e2     1e-3   0.5   double    -         0.04
-#  fast (refused)    0.5   1   300  1e4       1e4     0.1    0.5   double    -         0.04
-#  loose start       0.5   1   300  1e4       1e4     1e-3   0.2   double    -         0.04
-#  tiny (refused)    0.5   1   30   1e4       1e4     1e-3   0.5   double    -         0.04
-#  forced blow-up    0.5   1   300  1e4       1e4     1e-3   0.5   double    3.0       0.04
+#  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.02
+#  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.02
+#  near-monodisperse 0.02  1   400  1e4       1e4     1e-3   0.5   double    -         0.02
+#  soft (refused)    0.5   1   300  1e2       1e4     1e-3   0.5   double    -         0.02
+#  low confinement   0.5   1   300  1e4       1e2     1e-3   0.5   double    -         0.02
+#  fast (refused)    0.5   1   300  1e4       1e4     0.1    0.5   double    -         0.02
+#  loose start       0.5   1   300  1e4       1e4     1e-3   0.2   double    -         0.02
+#  tiny (refused)    0.5   1   30   1e4       1e4     1e-3   0.5   double    -         0.02
+#  forced blow-up    0.5   1   300  1e4       1e4     1e-3   0.5   double    3.0       0.02
 #  (the longest first, so that the two jobs end together)
 campaign:
   name: hard_cases
   out: runs/hard_cases
 loading:
+  axial_strain: 0.02
   export_interval: 0.005
   steady_state_start: 0.01
 compaction:
@@ -36,4 +37,3 @@ sweep:
     sample.initial_solid_fraction: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 0.5, 0.5]
     engine.build:                [float128, double, double, double, double, double, double, double, double, double, double]
     engine.fixed_timestep:       [null, null, null, null, null, null, null, null, null, null, 3.0]
-    loading.axial_strain:        [0.02, 0.02, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04, 0.04]

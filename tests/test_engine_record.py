@@ -101,3 +101,27 @@ def test_each_stage_records_what_it_exported(thread_sweep):
             assert exports[stage]["seconds"] > 0
         assert info["timings"]["export_s"] == pytest.approx(sum(e["seconds"] for e in exports.values()))
         assert json.loads((run_dir / "status.json").read_text())["finalize_s"] > 0
+
+
+def test_the_engine_starts_yade_without_importing_ipython_and_yade_sees_its_version(yade_available):
+    """biaxial.without_console: YADE's runtime reads IPython's version only; the engine gives it the version from
+    the package metadata instead of importing IPython (half of YADE's start-up).  Checked in YADE's own
+    interpreter: IPython's real modules never load, YADE starts, and it records the version the real IPython
+    would give."""
+    import subprocess
+
+    from granscalp import engine
+
+    build = engine.find_build("double")
+    probe = (
+        "import sys; sys.path.insert(0, %r); sys.path.insert(1, %r)\n"
+        "import biaxial; biaxial.without_console()\n"
+        "import yade, yade.runtime\n"
+        "from importlib import metadata\n"
+        "real = metadata.version('ipython').split('.')\n"
+        "assert yade.runtime.ipython_version == int(real[0]) * 100 + int(real[1]), yade.runtime.ipython_version\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'IPython'))\n"
+    ) % (str(engine.SCRIPT_DIR), build.module_path)
+    done = subprocess.run([build.interpreter, "-c", probe], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "['IPython']", done.stdout  # the stub alone, no IPython.core

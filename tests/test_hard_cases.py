@@ -183,7 +183,7 @@ def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
     # Contact against wall stress, time-averaged over the same rows of the dense series.  Component by
     # component: q from the walls leaves out the boundary's shear stress (off-centre wall forces), which at
     # 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
-    # Measured: |p gap| <= 8e-4, |sxx gap| <= 2.1e-3, |syy gap| <= 3.4e-4 over the seven cases.
+    # Measured over the seven cases, twice: |p gap| <= 8e-4, |sxx gap| <= 2.1e-3, |syy gap| <= 3.9e-4.
     assert (done["p_gap_steady"].abs() < 0.005).all(), done["p_gap_steady"]
     assert (done["sxx_gap_steady"].abs() < 0.01).all(), done["sxx_gap_steady"]
     assert (done["syy_gap_steady"].abs() < 0.005).all(), done["syy_gap_steady"]

@@ -46,6 +46,7 @@ import json
 import os
 import signal
 import sys
+import types
 
 #: The stage sequence whose ``control`` the scene's PyRunner calls (its command is ``SCENE.control()``,
 #: run in this module's namespace).
@@ -64,6 +65,24 @@ def die_with_parent():
         sys.exit("engine: the process that started this run is gone; not running")
 
 
+def without_console():
+    """Let YADE start without importing IPython.  ``yade.runtime`` imports it only to read its version number, for
+    the launcher's console, which this engine never opens; the import is about half of YADE's start-up (measured:
+    ``import yade`` 2.3-3.4 s with it, 1.5-1.7 s without).  The version is read from IPython's package metadata,
+    so YADE sees the same number.  Where the metadata is missing, YADE imports IPython as before."""
+    if "IPython" in sys.modules:
+        return
+    try:
+        from importlib import metadata
+
+        version = metadata.version("ipython")
+    except Exception:
+        return
+    stub = types.ModuleType("IPython", "IPython's version only (biaxial.without_console): no console here.")
+    stub.__version__ = version
+    sys.modules["IPython"] = stub
+
+
 def main(argv=None):
     """Run the biaxial test of ``params.json`` (``argv[1]``) in the current folder: resume from a checkpoint
     or prepare the packing, then shear, then write what the engine did."""
@@ -77,6 +96,7 @@ def main(argv=None):
     if sorted(params) != sorted(contract.ENGINE_INPUT_KEYS):
         sys.exit("engine: %s: expected keys %s, got %s" % (argv[1], contract.ENGINE_INPUT_KEYS, tuple(params)))
     sys.path.insert(1, params["engine"]["module_path"])
+    without_console()
     import sequence  # after the path: it imports yade
 
     SCENE = sequence.Biaxial(params)
