@@ -121,9 +121,21 @@ def test_campaign_through_slurm_with_a_failing_task_and_a_hostile_name(cluster, 
     assert len(jobs) == 1
     assert len(jobs[0]["tasks"]) == 3
 
-    # Resubmitting submits only what is not complete: the failed run, with --retry-failed.
+    # Resubmitting submits only what is not complete: nothing without --retry-failed; the failed run with it.
     again = granscalp(cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", *ZIP)
     assert "nothing to submit" in again.stdout
+    retry = granscalp(cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", *ZIP, "--retry-failed")
+    assert retry.returncode == 0, retry.stderr
+    assert "submitted job array" in retry.stdout
+    jobs = json.loads((out / "slurm" / "jobs.json").read_text())
+    assert [job["tasks"] for job in jobs[1:]] == [[failed["run_id"]]], jobs
+    assert cluster.wait_idle(timeout_s=WAIT_S), "the resubmitted task did not finish"
+    again_failed = state.read_status(out / failed["run_id"])
+    assert again_failed["status"] == "failed"  # compaction.max_steps=200 fails it every time
+    assert again_failed["attempts"] == 2
+    for run in rows:
+        if run["status"] == "completed":
+            assert state.read_status(out / run["run_id"])["attempts"] == 1, "a completed run is not started again"
 
 
 #: The requeue test's run needs this many jobs' time of shear at the rate this machine just measured, so that it

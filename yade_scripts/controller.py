@@ -18,6 +18,9 @@ from files import write_json_atomic
 from schedule import END_GUARDS
 
 O = yade.Omega()
+#: The longest the engine waits for YADE's worker to end the step the controller paused in (microseconds, or a
+#: time slice on a loaded machine); a step that raised never ends (subStep stays 0).
+STEP_END_WAIT_S = 10.0
 
 
 class Controller:
@@ -121,11 +124,15 @@ class Controller:
                 O.run(end - O.iter)
             else:
                 break
+            while O.running:
+                time.sleep(0.02)
             # O.pause() from inside a step stops the loop at once, but the worker thread still ends that step
             # (iter and time are advanced last): wait until it is outside the loop (subStep -1), else O.iter and
-            # O.time read here are one step short (seen: a run one step longer, a checkpoint one dt behind).
-            while O.running or O.subStep >= 0:
-                time.sleep(0.02)
+            # O.time read here are one step short (seen: a run one step longer, a checkpoint one dt behind).  A
+            # step that raised stays at subStep 0 for good: then go on after STEP_END_WAIT_S, as before.
+            ending = time.time() + STEP_END_WAIT_S
+            while O.subStep >= 0 and time.time() < ending:
+                time.sleep(0.001)
             due, self.checkpoint_due = self.checkpoint_due, None
             if due is None:
                 break
