@@ -42,7 +42,15 @@ WAIT_S = 600.0
 
 #: Modules whose tests take longest, started first so that two workers end together (test_slurm.py's tests run
 #: on one worker; its requeue test waits on Slurm's holds while the other worker computes).
-LONGEST_FIRST = ("test_slurm.py", "test_hard_cases.py", "test_checkpoints.py", "test_faults.py")
+LONGEST_FIRST = (
+    "test_slurm.py",
+    "test_hard_cases.py",
+    "test_checkpoints.py",
+    "test_scalping_yade.py",
+    "test_faults.py",
+    "test_promises.py",
+    "test_slurm_signals.py",
+)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -29,7 +29,8 @@ from granscalp import engine, state, store
 from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
 from .test_faults import alive, wait_for
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("checkpoints")]
 # One run of 200 disks sheared to 4 % (about 13,000 steps), a checkpoint every 0.3 s (a dozen or more in the shear;
 # the tests freeze the engine at the checkpoint they need, so they need no more).
 SCENE = [

@@ -16,7 +16,8 @@ from granscalp import store
 
 from .conftest import SHORT, shared, sweep_summary
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("record")]
 
 
 @pytest.fixture(scope="module")
@@ -114,14 +115,14 @@ def test_the_engine_starts_yade_without_importing_ipython_and_yade_sees_its_vers
 
     build = engine.find_build("double")
     probe = (
-        "import sys; sys.path.insert(0, %r); sys.path.insert(1, %r)\n"
+        f"import sys; sys.path.insert(0, {str(engine.SCRIPT_DIR)!r}); sys.path.insert(1, {build.module_path!r})\n"
         "import biaxial; biaxial.without_console()\n"
         "import yade, yade.runtime\n"
         "from importlib import metadata\n"
         "real = metadata.version('ipython').split('.')\n"
         "assert yade.runtime.ipython_version == int(real[0]) * 100 + int(real[1]), yade.runtime.ipython_version\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'IPython'))\n"
-    ) % (str(engine.SCRIPT_DIR), build.module_path)
+    )
     done = subprocess.run([build.interpreter, "-c", probe], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "['IPython']", done.stdout  # the stub alone, no IPython.core

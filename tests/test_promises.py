@@ -27,7 +27,8 @@ from granscalp import engine, state, store
 
 from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, invoke, shared, snapshot_bytes
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("promises")]
 
 #: tiny.yaml cut to one run of 60 disks sheared to 1 % (two shear snapshots): about 10,000 compaction and 7,400
 #: shear steps, under a second of engine time each here.

@@ -15,7 +15,8 @@ from granscalp import compare, grading, store
 
 from .conftest import ROOT, invoke, shared
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("scalping")]
 EXAMPLE = ROOT / "configs" / "scalping.yaml"
 
 

@@ -20,7 +20,8 @@ from granscalp import reduce, state, store
 
 from .conftest import SHORT, shared, sweep_summary
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("shear")]
 
 HISTORY_PERIOD = 100
 GUARD_PERIOD = 500

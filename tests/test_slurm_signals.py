@@ -26,7 +26,8 @@ from granscalp import sweep as sweeps
 from .conftest import TINY, WAIT_S, copy_packings, frozen_when, invoke, shared
 from .test_promises import BASE, base_campaign
 
-pytestmark = pytest.mark.slow
+# One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("promises")]
 #: SIGUSR1's bit in /proc/<pid>/status's pending-signal masks.
 USR1_BIT = 1 << (signal.SIGUSR1 - 1)
 JOB_ID = "4242"
