@@ -19,7 +19,6 @@ import math
 from pathlib import Path
 
 import pandas as pd
-from scipy import stats
 
 from . import campaign, grading, points
 from .errors import CampaignError
@@ -51,7 +50,7 @@ def material_key(params: dict) -> str:
 
 
 def _standard_error(ci95: float, n: int) -> float:
-    return ci95 / (stats.t.ppf(0.975, n - 1) if n >= 2 else steady.Z95)
+    return ci95 / (points.t95(n - 1) if n >= 2 else steady.Z95)
 
 
 def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[float, float]:
@@ -63,7 +62,7 @@ def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[flo
         (se**2) ** 2 / (n - 1) for se, n in ((se_p, proto["n_replicates"]), (se_v, variant["n_replicates"])) if n >= 2
     ]
     nu = var**2 / sum(parts) if parts and var > 0 else math.inf
-    crit = stats.t.ppf(0.975, nu) if math.isfinite(nu) else steady.Z95
+    crit = points.t95(nu) if math.isfinite(nu) else steady.Z95
     return float(variant[quantity] - proto[quantity]), float(crit * math.sqrt(var))
 
 

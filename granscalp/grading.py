@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import interpolate, optimize
 
 from .errors import ConfigError
 from .psd import BetaCurve, GradingCurve
@@ -50,6 +49,8 @@ class MeasuredCurve(GradingCurve):
         self.sizes = np.asarray(sizes_m, dtype=float)
         self.passing = np.asarray(passing_percent, dtype=float)
         self.name = name
+        from scipy import interpolate  # here: scipy.interpolate is a second of every command's start
+
         self._interp = interpolate.PchipInterpolator(np.log(self.sizes), self.passing / 100.0)
 
     @property
@@ -304,6 +305,8 @@ def problem(sample: dict, curve: GradingCurve | None = None) -> str | None:
 # ------------------------------------------------------------------ fit and sizes
 def characteristic_sizes(curve: GradingCurve) -> dict:
     """D10, D30, D60 (m), Cu = D60/D10 and Cc = D30^2/(D10 D60), read from the curve as given (by mass)."""
+    from scipy import optimize
+
     passing = getattr(curve, "passing_as_given", curve.h)
     lo, hi = curve.d_min, curve.d_max
 
@@ -322,6 +325,8 @@ def fit_beta(curve: GradingCurve, n_points: int = 400) -> dict:
     The residual is sampled at ``n_points`` sizes evenly spaced in d over the union of both curves' ranges.
     Returns s, a, b, d_max (m), d_min (m), and the rms and max of the residual (fraction passing).
     """
+    from scipy import optimize
+
     lo, hi = curve.d_min, curve.d_max
     s0 = (hi - lo) / (hi + lo)
     # Start from the curve's own span and top, a = b = 1 (s as its logit, a, b, d_max as logs).

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special
 
 from . import campaign, grading, summary
 from .state import RunState, write_atomic
@@ -27,9 +27,15 @@ from .yade_scripts import steady
 QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
 
 
+def t95(df: float) -> float:
+    """Student's t quantile t_{0.975, df} (``scipy.special.stdtrit``, equal to ``scipy.stats.t.ppf`` to the bit;
+    scipy.stats would add about a second to every command's start)."""
+    return float(special.stdtrit(df, 0.975))
+
+
 def half_width(sd: float, n: int) -> float:
     """95 % half-width of the mean of ``n`` seeds with between-seed sd ``sd``: t_{0.975, n-1} sd / sqrt(n)."""
-    return float(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n))
+    return float(t95(n - 1) * sd / np.sqrt(n))
 
 
 def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> pd.DataFrame:
