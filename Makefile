@@ -27,7 +27,6 @@ slurm:  ## Install Slurm and munge from Debian's packages where missing (the tes
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[test]'
 	touch $@
 

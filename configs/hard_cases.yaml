@@ -2,7 +2,7 @@
 # with its reason, or (the forced blow-up) is stopped by a guard as unstable.  ~2 min on 2 cores.
 #
 #  case              s     b   N    kn/(p t)  p (Pa)  I      phi0  build     fixed dt  strain
-#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.02
+#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.012
 #  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.02
 #  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.02
 #  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.02
@@ -18,9 +18,7 @@ campaign:
   name: hard_cases
   out: runs/hard_cases
 loading:
-  axial_strain: 0.02
   export_interval: 0.005
-  steady_state_start: 0.01
 compaction:
   max_steps: 3000000
 execution:
@@ -37,3 +35,5 @@ sweep:
     sample.initial_solid_fraction: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 0.5, 0.5]
     engine.build:                [float128, double, double, double, double, double, double, double, double, double, double]
     engine.fixed_timestep:       [null, null, null, null, null, null, null, null, null, null, 3.0]
+    loading.axial_strain:        [0.012, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02]
+    loading.steady_state_start:  [0.006, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]

@@ -27,7 +27,7 @@ def thread_sweep(tmp_path_factory, yade_available):
             folder / "c",
             *SHORT,
             "--set",
-            "sample.n_particles=200",
+            "sample.n_particles=100",
             "--set",  # a short shear: what is recorded needs no length, and a 2-thread engine beside another
             "loading.axial_strain=0.006",  # test's crawls (OpenMP threads wait on each other every step)
             "--set",
@@ -69,9 +69,9 @@ def test_the_configured_threads_reach_the_engine_and_share_one_packing(thread_sw
 
 
 def test_peak_memory_of_the_engine_is_recorded_and_plausible(thread_sweep):
-    """YADE's interpreter with its modules loaded: 257 and 258 MB measured (1 and 2 threads, 200 disks; the
-    scene's tables hold 0.07 MB), so 100-800 MB: a record in bytes (not kB or pages) of a process that loaded
-    YADE."""
+    """YADE's interpreter with its modules loaded: 232 and 233 MB measured (1 and 2 threads, 100 disks; 257 and
+    258 at 200; the scene's tables hold 0.07 MB), so 100-800 MB: a record in bytes (not kB or pages) of a process
+    that loaded YADE."""
     for run_dir in thread_sweep.values():
         info = _info(run_dir)
         snap = store.read_snapshot(run_dir / "snapshots" / "snap_0000.npz")

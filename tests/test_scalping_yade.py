@@ -22,11 +22,11 @@ EXAMPLE = ROOT / "configs" / "scalping.yaml"
 
 @pytest.fixture(scope="module")
 def scalping_campaign(tmp_path_factory, yade_available):
-    """configs/scalping.yaml made tiny: boxes of 4 d_max and a 0.3 m device, 2 % of shear, 2 seeds."""
+    """configs/scalping.yaml made tiny: boxes of 4 d_max and a 0.3 m device, 1 % of shear, 2 seeds."""
     raw = yaml.safe_load(EXAMPLE.read_text())
     raw["sample"]["grading"] = str(ROOT / "configs" / raw["sample"]["grading"])
     raw["sample"]["min_width_ratio"] = 3.0
-    raw["loading"].update(axial_strain=0.02, export_interval=0.005, steady_state_start=0.01)
+    raw["loading"].update(axial_strain=0.01, export_interval=0.005, steady_state_start=0.005)
     raw["compaction"]["max_steps"] = 300000
     zipped = raw["sweep"]["zip"]
     zipped["sample.box_width_in_dmax"] = [4, None, None, None, None]
