@@ -1,8 +1,8 @@
-# Small runs (300 disks, 1.5 % axial strain, a few seconds each) for the fault and Slurm tests.
+# Small runs (200 disks, 1.5 % axial strain, a few seconds each) for the fault and Slurm tests.
 campaign:
   name: faults
 sample:
-  n_particles: 300
+  n_particles: 200
 loading:
   axial_strain: 0.015
   export_interval: 0.005

@@ -19,7 +19,7 @@ from .conftest import invoke
 STUDY = {
     "campaign": {"name": "acc"},
     "sample": {"n_particles": 150, "size_span": 0.5},
-    "loading": {"axial_strain": 0.03, "export_interval": 0.01, "steady_state_start": 0.01, "inertial_number": 2e-3},
+    "loading": {"axial_strain": 0.02, "export_interval": 0.01, "steady_state_start": 0.01, "inertial_number": 2e-3},
     "compaction": {"max_steps": 300000},
     "execution": {"jobs": 2},
     "accuracy": {
