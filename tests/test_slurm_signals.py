@@ -24,6 +24,7 @@ from granscalp import campaign, config, engine, slurm, state
 from granscalp import sweep as sweeps
 
 from .conftest import TINY, WAIT_S, copy_packings, frozen_when, invoke, shared
+from .test_faults import alive
 from .test_promises import BASE, base_campaign
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
@@ -44,8 +45,9 @@ def job_script(out: Path, base_campaign: Path, *overrides: str) -> tuple[Path, s
     return script, runs[0].run_id
 
 
-def start_task(script: Path, tmp_path: Path, restart_count: int) -> subprocess.Popen:
-    """Start the script as Slurm starts an array task (index 0 of job JOB_ID), ``scontrol`` recorded."""
+def start_task(script: Path, tmp_path: Path, restart_count: int, group: bool = False) -> subprocess.Popen:
+    """Start the script as Slurm starts an array task (index 0 of job JOB_ID), ``scontrol`` recorded; with
+    ``group``, its processes in a process group of their own, as a job step's are."""
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir(exist_ok=True)
     stand_in = bin_dir / "scontrol"
@@ -59,7 +61,14 @@ def start_task(script: Path, tmp_path: Path, restart_count: int) -> subprocess.P
         "SLURM_JOB_ID": JOB_ID,
         "SLURM_RESTART_COUNT": str(restart_count),
     }
-    return subprocess.Popen(["bash", str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        ["bash", str(script)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=group,
+    )
 
 
 def scontrol_calls(tmp_path: Path) -> list[str]:
@@ -169,3 +178,37 @@ def test_a_task_at_its_deadline_is_requeued_until_max_requeues(tmp_path, base):
         else:
             assert "slurm.max_requeues is reached; not requeued" in output, output
             assert scontrol_calls(tmp_path) == [f"requeue {JOB_ID}"], "no second requeue"
+
+
+def test_a_cancel_that_signals_every_process_of_the_task_leaves_its_run_resumable(tmp_path, base):
+    """scancel sends SIGTERM to every process of the job, not only to the batch shell: the shell's trap, ``run-one``
+    and the engine all get it at once (the engine frozen in shear from before the signal until it is pending for
+    it, so it lands in the shear on a machine of any speed).  The run is left interrupted with a shear checkpoint,
+    and the script does not requeue it; the next sweep resumes it from that checkpoint to completion."""
+    out = tmp_path / "c"
+    script, run_id = job_script(out, base, "loading.axial_strain=0.04")
+    proc = start_task(script, tmp_path, restart_count=0, group=True)
+    in_shear = lambda d: engine.read_progress(d).get("stage") == "shear"  # noqa: E731
+    _run_dir, pid, _ = frozen_when(proc, out, in_shear, "an engine in shear")
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        wait_for(lambda: pending(pid) & (1 << (signal.SIGTERM - 1)), "SIGTERM pending for the frozen engine")
+    finally:
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    output, _ = proc.communicate(timeout=WAIT_S)
+    run_dir = out / run_id
+    assert scontrol_calls(tmp_path) == [], output
+    assert "requeued" not in output, output
+    wait_for(lambda: not alive(pid), "the engine to end")
+    found = checkpoint.latest(str(run_dir))[1]
+    assert found, output
+    assert (found["stage"], found["reason"]) == ("shear", "signal"), (found, output)
+    assert state.effective_state(run_dir) == "interrupted", (state.read_status(run_dir), output)
+    resumed = invoke("sweep", str(TINY), "--out", str(out), *BASE, "--set", "loading.axial_strain=0.04")
+    assert resumed.exit_code == 0, resumed.output
+    assert state.read_status(run_dir)["status"] == "completed"
+    (restart,) = json.loads((run_dir / contract.ENGINE_FILE).read_text())["restarts"]
+    assert (restart["checkpoint"], restart["stage"]) == (found["seq"], "shear")
