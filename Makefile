@@ -37,8 +37,8 @@ campaign: install  ## Run the demo campaign end to end (summary table and figure
 	$(BIN)/granscalp summary $(OUT)
 	$(BIN)/granscalp plot $(OUT)
 
-# Two pytest-xdist workers: while one waits on an engine, a requeued Slurm job or a process start, the other computes.
-PYTEST_ARGS ?= -n 2 --dist loadgroup
+# Three pytest-xdist workers on two cores: while one waits on an engine, a requeued Slurm job or a process start, the others compute.
+PYTEST_ARGS ?= -n 3 --dist loadgroup
 
 test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm), on two workers
 	$(BIN)/pytest $(PYTEST_ARGS)
