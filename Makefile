@@ -40,7 +40,7 @@ campaign: install  ## Run the demo campaign end to end (summary table and figure
 # Three pytest-xdist workers on two cores: while one waits on an engine, a requeued Slurm job or a process start, the others compute.
 PYTEST_ARGS ?= -n 3 --dist loadgroup
 
-test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm), on two workers
+test: install slurm  ## Run the test suite (real YADE on tiny scenes, a real local Slurm), on three workers
 	$(BIN)/pytest $(PYTEST_ARGS)
 
 lint: install  ## ruff on the package, the tests and the engine scripts

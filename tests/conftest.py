@@ -1,5 +1,5 @@
 """Shared fixtures: one tiny real-YADE campaign and the compacted packings several tests shear, each made once
-per test session, whatever the number of pytest-xdist workers (`make test` runs two)."""
+per test session, whatever the number of pytest-xdist workers (`make test` runs three)."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ SHORT = [
 WAIT_S = 600.0
 
 
-#: Modules whose tests take longest, started first so that two workers end together (test_slurm.py's tests run
+#: Modules whose tests take longest, started first so that the workers end together (test_slurm.py's tests run
 #: on one worker; its requeue test waits on Slurm's holds while the other worker computes).
 LONGEST_FIRST = (
     "test_slurm.py",
