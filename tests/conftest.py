@@ -35,6 +35,16 @@ SHORT = [
     "compaction.max_steps=300000",
 ]
 
+#: A shear of 1 %, for tests whose point is elsewhere (a compaction, a lifecycle, a record).
+BRIEF_SHEAR = (
+    "--set",
+    "loading.axial_strain=0.01",
+    "--set",
+    "loading.steady_state_start=0.005",
+    "--set",
+    "loading.export_interval=0.005",
+)
+
 #: The longest a test waits on a run's state (a file written, an engine in a stage): far above what any wait
 #: takes here (seconds), so that a machine 5x slower than this one, running two tests at once, still passes.
 WAIT_S = 600.0

@@ -26,7 +26,7 @@ from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
 
-from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
+from .conftest import BRIEF_SHEAR, TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
 from .test_faults import alive, wait_for
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
@@ -47,15 +47,6 @@ SCENE = [
     "--set",
     "execution.checkpoint_minutes=0.005",
 ]
-#: A shear of 1 % after a compaction that is the point of the test.
-BRIEF_SHEAR = (
-    "--set",
-    "loading.axial_strain=0.01",
-    "--set",
-    "loading.steady_state_start=0.005",
-    "--set",
-    "loading.export_interval=0.005",
-)
 STRESSES = ["sxx", "syy", "sxy", "wall_sxx", "wall_syy"]
 
 

@@ -18,7 +18,7 @@ from granscalp.yade_scripts import contract
 from granscalp import campaign, config, engine, scene, store, sweep
 from granscalp.errors import EngineError
 
-from .conftest import ROOT, TINY, invoke
+from .conftest import BRIEF_SHEAR, ROOT, TINY, invoke
 
 
 def test_the_preparation_key_follows_the_engine_script():
@@ -124,12 +124,7 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
             "sample.n_particles=100",
             "--set",
             "guards.min_particles=50",
-            "--set",
-            "loading.axial_strain=0.01",
-            "--set",
-            "loading.steady_state_start=0.005",
-            "--set",
-            "loading.export_interval=0.005",
+            *BRIEF_SHEAR,
         ],
         cwd=tmp_path,
         env=env,

@@ -25,7 +25,7 @@ from granscalp.yade_scripts import checkpoint, contract
 
 from granscalp import engine, state, store
 
-from .conftest import TINY, WAIT_S, copy_packings, engine_info, frozen_when, invoke, shared, snapshot_bytes
+from .conftest import BRIEF_SHEAR, TINY, WAIT_S, copy_packings, engine_info, frozen_when, invoke, shared, snapshot_bytes
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("promises")]
@@ -37,12 +37,7 @@ BASE = [
     "sweep.grid.s=[0.5]",
     "--set",
     "sample.n_particles=60",
-    "--set",
-    "loading.axial_strain=0.01",
-    "--set",
-    "loading.steady_state_start=0.005",
-    "--set",
-    "loading.export_interval=0.005",
+    *BRIEF_SHEAR,
 ]
 
 

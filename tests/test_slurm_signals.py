@@ -29,8 +29,6 @@ from .test_promises import BASE, base_campaign
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("promises")]
-#: SIGUSR1's bit in /proc/<pid>/status's pending-signal masks.
-USR1_BIT = 1 << (signal.SIGUSR1 - 1)
 JOB_ID = "4242"
 
 
@@ -104,6 +102,24 @@ def wait_for(predicate, what: str):
     raise AssertionError(f"timed out after {WAIT_S:.0f} s waiting for {what}")
 
 
+def signalled_in_shear(proc: subprocess.Popen, out: Path, send, signum: int) -> tuple[int, str]:
+    """Freeze the task's engine in shear, call ``send()`` (a signal to the task), and let the engine go on once
+    ``signum`` is pending for it, so that the signal lands in the shear on a machine of any speed.  Returns the
+    engine's pid and the task's output, once the task has ended."""
+    in_shear = lambda d: engine.read_progress(d).get("stage") == "shear"  # noqa: E731
+    _run_dir, pid, _ = frozen_when(proc, out, in_shear, "an engine in shear")
+    try:
+        send()
+        wait_for(lambda: pending(pid) & (1 << (signum - 1)), f"signal {signum} pending for the frozen engine")
+    finally:
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    output, _ = proc.communicate(timeout=WAIT_S)
+    return pid, output
+
+
 @pytest.fixture(scope="session")
 def cancelled(tmp_path_factory, base) -> Path:
     """A task whose batch shell got SIGTERM (a cancel, a preemption) while its engine sheared: the script's trap
@@ -115,17 +131,8 @@ def cancelled(tmp_path_factory, base) -> Path:
         out = folder / "c"
         script, run_id = job_script(out, base, "loading.axial_strain=0.04")
         proc = start_task(script, folder, restart_count=0)
-        in_shear = lambda d: engine.read_progress(d).get("stage") == "shear"  # noqa: E731
-        _run_dir, pid, _ = frozen_when(proc, out, in_shear, "an engine in shear")
-        try:
-            os.kill(proc.pid, signal.SIGTERM)  # the batch shell only: the trap's path
-            wait_for(lambda: pending(pid) & USR1_BIT, "SIGUSR1 forwarded to the frozen engine")
-        finally:
-            try:
-                os.kill(pid, signal.SIGCONT)
-            except ProcessLookupError:
-                pass
-        output, _ = proc.communicate(timeout=WAIT_S)
+        # the batch shell only: the trap's path, which forwards SIGUSR1 to the engine
+        _pid, output = signalled_in_shear(proc, out, lambda: os.kill(proc.pid, signal.SIGTERM), signal.SIGUSR1)
         record = {"exit_code": proc.returncode, "output": output, "run_id": run_id}
         (folder / "task.json").write_text(json.dumps(record))
 
@@ -188,17 +195,7 @@ def test_a_cancel_that_signals_every_process_of_the_task_leaves_its_run_resumabl
     out = tmp_path / "c"
     script, run_id = job_script(out, base, "loading.axial_strain=0.04")
     proc = start_task(script, tmp_path, restart_count=0, group=True)
-    in_shear = lambda d: engine.read_progress(d).get("stage") == "shear"  # noqa: E731
-    _run_dir, pid, _ = frozen_when(proc, out, in_shear, "an engine in shear")
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-        wait_for(lambda: pending(pid) & (1 << (signal.SIGTERM - 1)), "SIGTERM pending for the frozen engine")
-    finally:
-        try:
-            os.kill(pid, signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-    output, _ = proc.communicate(timeout=WAIT_S)
+    pid, output = signalled_in_shear(proc, out, lambda: os.killpg(proc.pid, signal.SIGTERM), signal.SIGTERM)
     run_dir = out / run_id
     assert scontrol_calls(tmp_path) == [], output
     assert "requeued" not in output, output
