@@ -17,6 +17,7 @@ import sys
 
 from .accuracy import accuracy
 from .common import BASE, OUT, write_table
+from .drive import drive
 from .effects import effects
 from .jobs import jobs
 from .overhead import overhead, overhead_10k
@@ -41,6 +42,7 @@ BENCHMARKS = {
     "timestep": timestep,
     "accuracy": accuracy,
     "effects": effects,
+    "drive": drive,
     "reuse": reuse,
     "reduction": reduction,
     "series": series,
@@ -64,6 +66,7 @@ SCENES = {
     "scaling_30k_s08": "30,000 disks, s = 0.8, 0.3 % axial strain",
     "scaling_70k_s08": "70,000 disks, s = 0.8, 0.2 % axial strain",
     "jobs": "4 runs of 600 disks, 4 % axial strain",
+    "drive": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the absorbing walls on one packing",
 }
 
 

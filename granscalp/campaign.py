@@ -177,7 +177,11 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     analysis = campaign_section(run_dir.parent, "analysis", Analysis)
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     dense = reduce.series(tables["history"], thickness)
-    summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"])
+    compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
+    period = reduce.wave_period_estimate(
+        compacted[-1], normal_stiffness(spec.params), spec.params["sample"]["density"], thickness
+    )
+    summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"], period)
     curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
     summary["n_particles"] = int(len(snapshots[0]["bodies"]))

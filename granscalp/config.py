@@ -309,6 +309,24 @@ class Loading:
     min_independent_samples: int = _f(
         30, POSITIVE_INT, "independent samples (n / tau) the window needs before target_ci may stop a run"
     )
+    start: str = _f(
+        "impulsive",
+        Choice(("impulsive", "ramp", "affine")),
+        "how the shear starts: walls at full speed at once (the paper's), their speed ramped (1 - cos) over "
+        "ramp_periods fundamental periods, or at full speed with the grains given the affine velocity field",
+    )
+    ramp_periods: float = _f(
+        3.0, POSITIVE, "with start: ramp, the ramp's length in fundamental periods 2 H / c of the sample's wave"
+    )
+    absorber: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "dashpots on the walls' fluctuations, as a factor of the sample's impedance rho c (wall length x "
+        "thickness); null: none (the paper's walls)",
+    )
+    absorber_memory: float = _f(
+        2.0, POSITIVE, "the time constant of the walls' running means the absorber acts against, in fundamental periods"
+    )
 
 
 @dataclass(frozen=True)
@@ -704,7 +722,13 @@ def _check_consistency(cfg: Config) -> None:
             f"got {max(starts):g}"
         )
     frictions = {**cfg.sweep.grid, **cfg.sweep.zip}.get("compaction.friction", [cfg.compaction.friction])
+    absorbers = grid.get("loading.absorber", [loading.absorber])
     for run in _effect_rows(cfg):
+        if run["gravity"] and any(a is not None for a in absorbers):
+            raise ConfigError(
+                "loading.absorber: expected null with effects.gravity (under gravity the bottom wall is the fixed "
+                f"floor: only the walls' drive absorbs, and it has none), got {[a for a in absorbers if a][0]!r}"
+            )
         if run["gravity"] and min(frictions) == 0.0:
             raise ConfigError(
                 "compaction.friction: expected > 0 with effects.gravity (frictionless grains under gravity flow "

@@ -38,6 +38,7 @@ SCRIPT_FILES = (
     "sequence.py",
     "controller.py",
     "boundary.py",
+    "drive.py",
     "recorder.py",
     "guards.py",
     "stop_rule.py",

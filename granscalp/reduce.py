@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from . import fabric, uncertainty
-from .yade_scripts import steady
+from .yade_scripts import kinematics, steady
 
 
 def stress_tensor(force: np.ndarray, branch: np.ndarray, area: float, thickness: float = 1.0) -> np.ndarray:
@@ -178,17 +178,43 @@ def mean_sem(values: np.ndarray) -> tuple[float, float]:
     return float(values.mean()), float(values.std(ddof=1) / np.sqrt(values.size))
 
 
-def standing_wave(window: pd.DataFrame) -> dict:
+#: The axial strain over which the shear's start is judged (``start_gap_rms``): 2-3 periods of the sample's wave at
+#: 1,000 disks, 1-2 at 4,000 (I = 1e-3).
+START_STRAIN = 0.005
+#: The band the sample's standing wave is looked for in, in estimated (affine) fundamental periods: the measured
+#: period is 2.6 of them at 1,000 disks (configs/quasistatic.yaml), the network being softer than affine.
+WAVE_BAND = (1.0, 5.0)
+
+
+def wave_period_estimate(snapshot: dict, kn: float, density: float, thickness: float) -> float:
+    """The affine fundamental period 2 H / c_y (s) of a snapshot's packing (``kinematics.affine_wave``: grain
+    contacts of stiffness ``kn``, N/m; disks of ``density``, kg/m^3, and ``thickness``, m; H between the driven
+    walls), nan without grain contacts."""
+    contacts, bodies, walls = snapshot["contacts"], snapshot["bodies"], snapshot["walls"]
+    grains = contacts[~contacts["wall"].astype(bool)]
+    if not len(grains):
+        return float("nan")
+    sx, sy = kinematics.network_moduli(kn, grains["lx"], grains["ly"], grains["nx"], grains["ny"])
+    mass = float(np.sum(density * np.pi * bodies["r"].to_numpy() ** 2 * thickness))
+    width, height = walls["x_right"] - walls["x_left"], walls["y_top"] - walls["y_bottom"]
+    return kinematics.affine_wave(sx, sy, mass, width, height)["period"]
+
+
+def standing_wave(window: pd.DataFrame, period_estimate_steps: float | None = None) -> dict:
     """Period (steps) and relative amplitude of the oscillation of the driven walls' stress in a window.
 
     The vertical wall stress over its window mean, less a linear trend; the period is that of the highest
     peak of its periodogram among periods shorter than an eighth of the window (longer ones are the slow
     drift of the shear, not the wave), the amplitude is
     sqrt(2) times its rms (a sine's amplitude).  ``contact_syy_rms`` is the same rms for the contact syy.
+    ``wave_band_amplitude`` is sqrt(2) times the rms of the part of the wall stress at periods within
+    :data:`WAVE_BAND` of the affine estimate ``period_estimate_steps`` (:func:`wave_period_estimate`): the wave,
+    without the slower fluctuations of the plastic flow that the whole sample shares (at 1,000 disks they are
+    most of the rms).
     """
+    keys = ("wave_period_steps", "wave_amplitude", "contact_syy_rms", "series_points_per_period")
     if len(window) < 16:
-        keys = ("wave_period_steps", "wave_amplitude", "contact_syy_rms", "series_points_per_period")
-        return dict.fromkeys(keys, np.nan)
+        return dict.fromkeys(keys + ("wave_band_amplitude",), np.nan)
     steps = window["step"].to_numpy(dtype=float)
 
     def relative(values):
@@ -201,7 +227,20 @@ def standing_wave(window: pd.DataFrame) -> dict:
     power = np.abs(np.fft.rfft(wall)) ** 2
     k = 8 + int(np.argmax(power[8:]))
     period = len(wall) * spacing / k
+    band = np.nan
+    if period_estimate_steps is not None and np.isfinite(period_estimate_steps):
+        n, k = len(wall), np.arange(len(power))
+        periods = n * spacing / np.maximum(k, 1)
+        inside = (
+            (k > 0)
+            & (periods >= WAVE_BAND[0] * period_estimate_steps)
+            & (periods <= WAVE_BAND[1] * period_estimate_steps)
+        )
+        # Parseval on the one-sided spectrum: every term twice but the Nyquist one (n even).
+        weight = np.where((n % 2 == 0) & (k == n // 2), 1.0, 2.0)
+        band = float(np.sqrt(2.0 * np.sum((weight * power)[inside]) / n**2))
     return {
+        "wave_band_amplitude": band,
         "wave_period_steps": period,
         "wave_amplitude": float(np.sqrt(2.0) * wall.std()),
         "contact_syy_rms": float(relative(window["syy"]).std()),
@@ -209,7 +248,9 @@ def standing_wave(window: pd.DataFrame) -> dict:
     }
 
 
-def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float) -> dict:
+def steady_state(
+    reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float, period_estimate_s: float | None = None
+) -> dict:
     """Peak and steady-state q/p from the dense series; steady-state fabric from the snapshots.
 
     Parameters
@@ -220,6 +261,8 @@ def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float
         Dense series from :func:`series`.
     start_strain
         Axial strain where the steady window begins (the window runs to the end).
+    period_estimate_s
+        The affine fundamental period (s, :func:`wave_period_estimate`) for the wave band; None: no band.
 
     Errors of the window means come from the series' integrated autocorrelation time
     (``uncertainty.mean_error``, with ``qp_star_n_eff`` independent samples); ``qp_drift`` is the slope of
@@ -230,6 +273,9 @@ def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float
     The contact-vs-wall comparison averages both over the same rows of the dense series (whole breathing
     periods, many of them): ``p_gap_steady``, ``q_gap_steady``; ``stress_gap_max`` and ``stress_gap_rms``
     are the instantaneous gaps on p in the window, which the sample's standing wave dominates.
+    ``start_gap_rms`` is the rms of the instantaneous gap on syy (contacts against the driven walls) over the
+    first :data:`START_STRAIN` of axial strain (or to the window, if it starts sooner): the wave the shear's start
+    makes (``loading.start``, ``loading.absorber``).
     """
     shear = dense[dense["stage"] == "shear"]
     window = shear[shear["strain"] >= start_strain - 1e-9]
@@ -270,5 +316,16 @@ def steady_state(reduced: pd.DataFrame, dense: pd.DataFrame, start_strain: float
         # carries none on average, but its contact forces can sit off centre), the normal components do not.
         out["sxx_gap_steady"] = float(window["sxx"].mean() / window["wall_sxx"].mean() - 1.0)
         out["syy_gap_steady"] = float(window["syy"].mean() / window["wall_syy"].mean() - 1.0)
-    out.update(standing_wave(window))
+    before = shear[shear["strain"] < min(start_strain, START_STRAIN) - 1e-9]
+    if len(before):
+        gap = (before["syy"] - before["wall_syy"]) / before["wall_syy"]
+        out["start_gap_rms"] = float(np.sqrt(np.mean(gap**2)))
+    estimate = None
+    if period_estimate_s is not None and len(window):
+        steps_per_s = (window["step"].iloc[-1] - window["step"].iloc[0]) / (
+            window["time"].iloc[-1] - window["time"].iloc[0]
+        )
+        estimate = float(period_estimate_s * steps_per_s)
+        out["wave_period_estimate_steps"] = estimate
+    out.update(standing_wave(window, estimate))
     return out

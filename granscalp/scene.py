@@ -17,6 +17,8 @@ cohesion                  (grain-wall contacts keep the plain ScGeom law)
 global_damping            NewtonIntegrator damping (walls exempt)
 gravity                   GravityEngine
 energy_tracking           O.trackEnergy and energy columns in the history
+loading.start: ramp,      in the shear, a PyRunner every step before the
+loading.absorber          controller (the ramp, the walls' dashpots)
 wall_friction             the walls' friction angle
 ========================  ====================================================
 
@@ -45,6 +47,10 @@ SHEAR_ONLY = {
         "steady_state_start",
         "target_ci",
         "min_independent_samples",
+        "start",
+        "ramp_periods",
+        "absorber",
+        "absorber_memory",
     },
     "effects": {"energy_tracking", "exports"},
     "engine": {"history_period", "redetect_contacts", "threads"},
@@ -162,6 +168,14 @@ def engines(params: dict) -> list[dict]:
     return listing
 
 
+def shear_engines(loading: dict) -> list[dict]:
+    """Engines the shear adds before the controller: the drive's every-step runner where the start is ramped or
+    the walls absorb (``yade_scripts/drive.py``); none for the paper's walls."""
+    if loading["start"] != "ramp" and loading["absorber"] is None:
+        return []
+    return [_cls("PyRunner", iterPeriod=1, command="SCENE.drive.step()", label="drive")]
+
+
 def assemble(params: dict, mean_radius: float) -> dict:
     """The whole scene description for ``biaxial.py``."""
     effects = params["effects"]
@@ -174,10 +188,16 @@ def assemble(params: dict, mean_radius: float) -> dict:
         present.append("wall_friction")
     if effects["energy_tracking"]:
         present.append("energy_tracking")
+    loading = params["loading"]
+    if loading["start"] != "impulsive":
+        present.append(f"{loading['start']}_start")
+    if loading["absorber"] is not None:
+        present.append("absorbing_walls")
     return {
         "effects": present,
         "materials": materials(params, mean_radius),
         "engines": engines(params),
+        "shear_engines": shear_engines(loading),
         "track_energy": effects["energy_tracking"],
         "exports": effects["exports"],
     }
@@ -197,4 +217,5 @@ def describe(scene: dict) -> list[str]:
             if group in engine:
                 text += " [" + ", ".join(_text(f) for f in engine[group]) + "]"
         lines.append(text)
+    lines += [f"shear: {_text(engine)} (the shear's drive, every step)" for engine in scene.get("shear_engines", [])]
     return lines

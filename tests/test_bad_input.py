@@ -71,6 +71,14 @@ CASES = [
     pytest.param(
         OK + "loading:\n  export_interval: 0.2\n", [], ["export_interval", "at most half"], id="too_few_exports"
     ),
+    pytest.param(OK + "loading:\n  start: gentle\n", [], ["loading.start", "ramp", "'gentle'"], id="unknown_start"),
+    pytest.param(OK + "loading:\n  absorber: 0\n", [], ["loading.absorber", "> 0 or null", "0"], id="absorber_zero"),
+    pytest.param(
+        OK + "loading:\n  absorber: 1.0\neffects:\n  gravity: 9.81\ncompaction:\n  friction: 0.3\n",
+        [],
+        ["loading.absorber", "null with effects.gravity", "1.0"],
+        id="absorber_with_gravity",
+    ),
     pytest.param(OK + "engine:\n  build: quad\n", [], ["engine.build", "double", "'quad'"], id="unknown_build"),
     pytest.param(OK + "execution:\n  backend: pbs\n", [], ["execution.backend", "'pbs'"], id="unknown_backend_key"),
     pytest.param(OK + "slurm:\n  time: forever\n", [], ["slurm.time", "'forever'"], id="slurm_time"),

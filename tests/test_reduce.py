@@ -152,3 +152,39 @@ def test_steady_state_from_the_dense_series_and_fabric_from_the_snapshots():
     assert out["wave_period_steps"] == pytest.approx(2500, rel=0.03)
     assert out["wave_amplitude"] == pytest.approx(0.1, rel=0.03)
     assert out["series_points_per_period"] == pytest.approx(25, rel=0.03)
+
+
+def test_the_affine_wave_of_a_square_lattice_is_the_chains():
+    """kinematics.affine_wave on a square lattice of n x n equal disks (diameter d, mass m, contacts of stiffness k
+    along x and y): S_x = n (n - 1) k d^2, so c_x = d sqrt(k (n - 1) / (n m)), the chain's sound speed d sqrt(k / m)
+    for large n, and the period 2 H / c_y with H = n d."""
+    from granscalp.yade_scripts import kinematics
+
+    n, d, k, m = 12, 0.1, 3.0e6, 2.5
+    horizontal = n * (n - 1)
+    lx = np.r_[np.full(horizontal, d), np.zeros(horizontal)]
+    ly = np.r_[np.zeros(horizontal), np.full(horizontal, d)]
+    nx, ny = lx / d, ly / d
+    sx, sy = kinematics.network_moduli(k, lx, ly, nx, ny)
+    assert sx == pytest.approx(horizontal * k * d**2, rel=1e-12)
+    assert sy == pytest.approx(sx, rel=1e-12)
+    wave = kinematics.affine_wave(sx, sy, n * n * m, n * d, n * d)
+    c = d * np.sqrt(k * (n - 1) / (n * m))
+    assert wave["wave_speed"] == pytest.approx([c, c], rel=1e-12)
+    assert wave["period"] == pytest.approx(2.0 * n * d / c, rel=1e-12)
+
+
+def test_the_wave_band_holds_the_wave_and_not_the_slow_flow():
+    """standing_wave on a wall stress that is a wave (period P, amplitude 0.05) plus a slow swing (period 20 P,
+    amplitude 0.2): ``wave_amplitude`` (all of the rms) sees both, ``wave_band_amplitude`` (periods 1-5 of the
+    estimate P / 2.5) the wave alone (a window of whole periods: no leakage)."""
+    period, spacing, rows = 1000.0, 25.0, 8000
+    steps = np.arange(rows) * spacing
+    wave, slow = 0.05 * np.sin(2 * np.pi * steps / period), 0.2 * np.sin(2 * np.pi * steps / (20 * period))
+    window = pd.DataFrame({"step": steps, "wall_syy": 1.0e4 * (1.0 + wave + slow), "syy": 1.0e4 * (1.0 + slow)})
+    out = reduce.standing_wave(window, period_estimate_steps=period / 2.5)
+    assert out["wave_band_amplitude"] == pytest.approx(0.05, rel=0.02)
+    assert out["wave_amplitude"] > 0.15
+    # The periodogram's highest peak is the slow swing's: the measured period alone is fooled by it, the band not.
+    assert out["wave_period_steps"] == pytest.approx(20 * period, rel=1e-9)
+    assert np.isnan(reduce.standing_wave(window)["wave_band_amplitude"])

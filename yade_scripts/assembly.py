@@ -33,6 +33,8 @@ ALLOWED = {
     "CohFrictMat",
     "ForceEngine",
 }
+#: The only commands a PyRunner may run: the controller's and the shear drive's (nothing else is evaluated).
+RUNNER_COMMANDS = {"SCENE.control()", "SCENE.drive.step()"}
 
 
 def value_of(v):
@@ -50,6 +52,8 @@ def instantiate(spec, **extra):
     if name not in ALLOWED:
         raise ValueError("scene: class %r is not in the allow-list" % name)
     args = dict((k, value_of(v)) for k, v in spec.get("args", {}).items())
+    if name == "PyRunner" and args.get("command") not in RUNNER_COMMANDS:
+        raise ValueError("scene: PyRunner command %r is not one of %s" % (args.get("command"), sorted(RUNNER_COMMANDS)))
     args.update(extra)
     cls = getattr(W, name)
     if name == "InsertionSortCollider":

@@ -14,7 +14,8 @@ opened.  Nothing runs at import: :func:`main` runs the stages.
 Parts
 -----
 - ``sequence``: the stage sequence and the controller YADE calls (``SCENE.control()``);
-- ``boundary``: the walls and their control; ``recorder``: dense series, energy, snapshots;
+- ``boundary``: the walls and their control; ``drive``: the shear's start and absorbing walls (where asked);
+  ``recorder``: dense series, energy, snapshots;
 - ``guards``: numerical soundness (every stage, periodically and at its end); ``stop_rule``: when the
   shear stops; ``checkpointer``: checkpoints; ``schedule``: the periodic tasks; ``run_state``: what a
   checkpoint saves, one object;

@@ -47,6 +47,7 @@ class WallBox:
         self.thickness = thickness
         self.gravity = gravity
         self.wall_force = {}
+        self.step_forces = None  # (step, forces): the contact forces of a step whose applied forces changed after
 
     # ----------------------------------------------------------------- walls
     def build(self, box, material):
@@ -101,8 +102,24 @@ class WallBox:
     def wall_forces(self):
         """YADE's contact force (N) on each wall along its axis: its force container less the applied force.
 
-        Read before the controller changes the applied forces, so both belong to the step just done.
+        Read before the controller changes the applied forces, so both belong to the step just done.  Where the
+        drive read them at this step (or, the run paused, at the last one) and then changed the applied forces,
+        its reading stands (:meth:`step_wall_forces`).
         """
+        kept = self.step_forces
+        if kept is not None and self.O.iter - kept[0] <= 1:
+            return list(kept[1])
+        return self.read_wall_forces()
+
+    def step_wall_forces(self):
+        """The contact forces (N) of the step just done, read now and kept for every reader of this step (the
+        drive changes the applied forces after reading them, every step)."""
+        forces = self.read_wall_forces()
+        self.step_forces = (self.O.iter, forces)
+        return list(forces)
+
+    def read_wall_forces(self):
+        """YADE's force container on each wall along its axis, less the applied force (N)."""
         forces = [0.0, 0.0, 0.0, 0.0]
         applied = self.state.applied
         for wid, axis in WALL_AXES:

@@ -99,7 +99,8 @@ class Controller:
                 O.pause()
             if self.stop.strain_reached(strain):
                 O.pause()
-        self.boundary.confine(vertical_too=stage == "compaction")
+        if not (stage == "shear" and self.seq.drive.holds_lateral_walls()):  # else the drive's dashpots hold them
+            self.boundary.confine(vertical_too=stage == "compaction")
         self.progress()
         if (stage == "shear" and self.state.stop.finished) or (stage == "compaction" and self.run.compacted):
             return

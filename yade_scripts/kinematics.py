@@ -2,7 +2,9 @@
 
 * the diameter the inertial number is defined on (number mean, area-weighted mean sum d^3 / sum d^2, or d_max);
 * the strain rate of an inertial number, I = strain_rate d sqrt(rho / p), and its inverse;
-* the time step c sqrt(m_min / kn) of a time-step factor c.
+* the time step c sqrt(m_min / kn) of a time-step factor c;
+* the affine wave speeds of a contact network and the fundamental period 2 H / c_y of the sample between the
+  driven walls (the shear's drive and the reduction's wave band).
 """
 
 import math
@@ -48,3 +50,22 @@ def normal_stiffness(params):
 def uses_6d_law(effects):
     """Whether a run's effects (a dict) need YADE's CohFrict law: rolling resistance or cohesion present."""
     return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
+
+
+def network_moduli(kn, branch_x, branch_y, nx, ny):
+    """S_x = sum kn (l_x n_x)^2 and S_y = sum kn (l_y n_y)^2 (N m) over grain contacts of stiffness ``kn`` (N/m,
+    a number or one per contact), branch vectors l (m) and unit normals n: the affine P-wave moduli along x and
+    y times the sample's volume (C_xxxx V = sum kn |l|^2 n_x^4 for disks, whose branch is along the normal)."""
+    kn = np.asarray(kn, dtype=float)
+    sx = float(np.sum(kn * (np.asarray(branch_x, dtype=float) * np.asarray(nx, dtype=float)) ** 2))
+    sy = float(np.sum(kn * (np.asarray(branch_y, dtype=float) * np.asarray(ny, dtype=float)) ** 2))
+    return sx, sy
+
+
+def affine_wave(sx, sy, mass, width, height):
+    """The affine wave speeds c_x = sqrt(S_x / M), c_y = sqrt(S_y / M) (m/s) of moduli ``sx``, ``sy`` (N m, from
+    :func:`network_moduli`) and grain mass ``mass`` (kg), and the fundamental period 2 H / c_y (s) of a sample of
+    ``height`` H (m) between the driven walls.  The contact network is softer than affine (non-affine
+    relaxation, free lateral walls): the measured period is longer (README, issue 22)."""
+    cx, cy = math.sqrt(sx / mass), math.sqrt(sy / mass)
+    return {"wave_speed": [cx, cy], "period": 2.0 * float(height) / cy}

@@ -41,4 +41,5 @@ def engine_record(seq):
         "checkpoints": seq.checkpointer.seq,
         "contacts_redetected": seq.redetect,
         "restarts": run.restarts,
+        "drive": seq.drive.record(O.dt),
     }

@@ -61,6 +61,52 @@ class BoundaryState:
 
 
 @dataclass
+class DriveState:
+    """The shear's start and absorbing walls (``drive.WallDrive``).
+
+    Attributes
+    ----------
+    drive_started : bool
+        The shear's drive was set up.
+    drive_t0 : float
+        Simulated time (s) at the start of the shear.
+    drive_velocity : float
+        The driven walls' closing speed at full drive (m/s).
+    wave_speed : list of float
+        The affine wave speeds c_x, c_y (m/s) estimated from the contacts at the start of the shear.
+    wave_period_estimate : float
+        The fundamental period 2 H / c_y (s).
+    ramp_time : float
+        The ramp's length (s; 0: no ramp).
+    memory_time : float
+        The time constant (s) of the running means the dashpots act against.
+    dashpots : list of float
+        The dashpot coefficients C_x (lateral walls) and C_y (driven walls), N s/m; empty without absorber.
+    mean_load : list of float
+        The running means of the bottom and top walls' loads (N, compression positive).
+    mean_lateral_velocity : list of float
+        The running means of the left and right walls' outward velocities (m/s).
+    mean_lateral_dashpot : list of float
+        The running means of the left and right walls' dashpot forces (N), taken off the force applied.
+    drive_steps : int
+        Steps the drive acted in (every step of the shear where it acts at all).
+    """
+
+    drive_started: bool = False
+    drive_t0: float = 0.0
+    drive_velocity: float = 0.0
+    wave_speed: list = field(default_factory=list)
+    wave_period_estimate: float = 0.0
+    ramp_time: float = 0.0
+    memory_time: float = 0.0
+    dashpots: list = field(default_factory=list)
+    mean_load: list = field(default_factory=list)
+    mean_lateral_velocity: list = field(default_factory=list)
+    mean_lateral_dashpot: list = field(default_factory=list)
+    drive_steps: int = 0
+
+
+@dataclass
 class StopState:
     """When the shear stops (``stop_rule.StopRule``).
 
@@ -167,6 +213,7 @@ class EngineState:
 
     schedule: ScheduleState = field(default_factory=ScheduleState)
     boundary: BoundaryState = field(default_factory=BoundaryState)
+    drive: DriveState = field(default_factory=DriveState)
     stop: StopState = field(default_factory=StopState)
     recorder: RecorderState = field(default_factory=RecorderState)
     guards: GuardState = field(default_factory=GuardState)

@@ -19,6 +19,7 @@ from checkpointer import Checkpointer
 from compaction import Compaction
 from contract import ENGINE_FILE
 from controller import Controller
+from drive import WallDrive
 from files import write_json_atomic
 from guards import Guards
 from packing import Packing
@@ -66,6 +67,9 @@ class Biaxial:
         self.run = st.run
         self.schedule = Schedule(st.schedule, params)
         self.boundary = WallBox(st.boundary, O, self.pressure, self.thickness, gravity)
+        self.drive = WallDrive(
+            st.drive, self.boundary, loading, self.pressure, self.thickness, params["scene"].get("shear_engines", [])
+        )
         self.recorder = Recorder(st, O, self.boundary, self.thickness, params)
         d_min = float(2.0 * self.radii.min())
         self.guards = Guards(
@@ -153,7 +157,8 @@ class Biaxial:
         rho = float(self.p["sample"]["density"])
         d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])
         self.run.strain_rate = kinematics.strain_rate(loading["inertial_number"], d_inertial, rho, self.pressure)
-        self.boundary.drive(self.run.strain_rate)
+        velocity = self.boundary.drive(self.run.strain_rate)
+        self.drive.start(velocity, self.run.strain_rate)
         self.state.recorder.next_export = float(loading["export_interval"])
         self.stop.start()
 

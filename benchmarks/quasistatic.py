@@ -1,0 +1,136 @@
+"""``quasistatic``: the standing wave and the steady state against the shear's start and the walls (issue 22).
+
+Reads a campaign of ``configs/quasistatic.yaml``'s kind (runs that differ in size, ``loading.start`` and
+``loading.absorber``) and tabulates, per run, from its stored series and snapshots (``granscalp.reduce``, so runs
+made before a column existed get it too): the wave (``wave_amplitude``, ``start_gap_rms``, ``stress_gap_rms`` /
+``stress_gap_max``), the time-averaged gaps between contacts and walls, the lateral stress against p, the
+estimated and measured wave periods, and the steady state ((q/p)* with its 95 % interval, peak, phi, z, a_c,
+a_ln).  Usage::
+
+    python -m benchmarks.quasistatic runs/quasistatic [--csv out.csv]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from granscalp.yade_scripts import steady
+
+from granscalp import points, reduce, store
+
+COLUMNS = [
+    "n",
+    "seed",
+    "start",
+    "absorber",
+    "memory",
+    "wave_amplitude",
+    "wave_band_amplitude",
+    "start_gap_rms",
+    "stress_gap_rms",
+    "stress_gap_max",
+    "sxx_gap_steady",
+    "syy_gap_steady",
+    "lateral_gap",
+    "period_measured_steps",
+    "period_estimated_steps",
+    "period_estimated_engine",
+    "qp_star",
+    "qp_star_ci95",
+    "qp_peak",
+    "solid_fraction",
+    "z",
+    "a_c",
+    "a_ln",
+    "shear_s",
+]
+
+
+def run_row(run_dir: Path) -> dict:
+    """One run's row (see the module's docstring)."""
+    params = json.loads((run_dir / "params.json").read_text())
+    info = json.loads((run_dir / "engine.json").read_text())
+    result = run_dir / "result.h5"
+    reduced = store.read_table(result, "reduced")
+    dense = store.read_table(result, "series")
+    snapshots = store.read_snapshots(run_dir)
+    compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
+    thickness = params["sample"]["thickness"]
+    period = reduce.wave_period_estimate(compacted[-1], params["kn"], params["sample"]["density"], thickness)
+    out = reduce.steady_state(reduced, dense, params["loading"]["steady_state_start"], period)
+    drive = info.get("drive") or {}
+    pressure = params["loading"]["confining_pressure"]
+    return {
+        "n": len(params["diameters"]),
+        "seed": params["sample"]["seed"],
+        "start": params["loading"]["start"],
+        "absorber": params["loading"]["absorber"],
+        "memory": params["loading"]["absorber_memory"],
+        **{k: out.get(k) for k in COLUMNS if k in out},
+        "lateral_gap": out["lateral_stress"] / pressure - 1.0,
+        "period_measured_steps": out["wave_period_steps"],
+        "period_estimated_steps": out.get("wave_period_estimate_steps"),
+        "period_estimated_engine": drive.get("wave_period_estimate_steps"),
+        "qp_star_ci95": steady.Z95 * out["qp_star_sem"],
+        "shear_s": info["timings"].get("shear_s"),
+    }
+
+
+def table(folder: Path) -> pd.DataFrame:
+    """Every completed run of campaign ``folder``, by size, start and absorber."""
+    rows = [run_row(p.parent) for p in sorted(Path(folder).glob("*/result.h5"))]
+    frame = pd.DataFrame(rows, columns=COLUMNS)
+    return frame.sort_values(["n", "start", "absorber", "memory", "seed"], na_position="first").reset_index(drop=True)
+
+
+def differences(frame: pd.DataFrame, column: str = "qp_star") -> pd.DataFrame:
+    """Each boundary's ``column`` against the paper's walls (impulsive start, no absorber), seed by seed on the
+    same packing: per size and boundary, the mean difference, its seed-to-seed sd and the 95 % interval
+    t_{0.975, n-1} sd / sqrt(n) (``points.t95``)."""
+    rows = []
+    key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
+    key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
+    frame = frame.assign(boundary=key)
+    for n, group in frame.groupby("n"):
+        paper = group[group["boundary"] == "impulsive/none"].set_index("seed")[column]
+        for boundary, other in group.groupby("boundary"):
+            if boundary == "impulsive/none":
+                continue
+            diff = (other.set_index("seed")[column] - paper).dropna()
+            k = len(diff)
+            half = points.t95(k - 1) * diff.std(ddof=1) / np.sqrt(k) if k > 1 else float("nan")
+            rows.append(
+                {
+                    "n": n,
+                    "boundary": boundary,
+                    "seeds": k,
+                    f"d_{column}": diff.mean(),
+                    "sd": diff.std(ddof=1),
+                    "ci95": half,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path)
+    parser.add_argument("--csv", type=Path, default=None)
+    args = parser.parse_args(argv)
+    frame = table(args.folder)
+    if args.csv:
+        frame.to_csv(args.csv, index=False)
+    with pd.option_context("display.width", 250, "display.max_columns", None):
+        print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print()
+        print(differences(frame).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,150 @@
+"""The shear's start and the absorbing walls (``loading.start``, ``loading.absorber``; yade_scripts/drive.py), on the
+real engine: the paper's impulsive start rings, a ramped start with absorbing walls does not, the mean load on the
+walls is the paper's, the drive acts in every step of the shear, and a run with absorbing walls resumes from a
+shear checkpoint as the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from granscalp.yade_scripts import checkpoint
+
+from granscalp import state
+
+from .conftest import copy_packings, engine_info, frozen_when, shared, sweep_summary
+from .test_checkpoints import STRESSES, sealed_in, series, start, stop, sweep
+
+# One worker runs the module: its shared fixtures are made there.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("drive")]
+
+STARTS = "{loading.start: [impulsive, ramp, affine], loading.absorber: [null, 1.0, null]}"
+ABSORBING = ("--set", "loading.start=ramp", "--set", "loading.absorber=1.0")
+
+
+@pytest.fixture(scope="module")
+def starts(tmp_path_factory, yade_available) -> pd.DataFrame:
+    """One packing of 300 disks sheared to 4 % three ways (tiny.yaml's shear: the window from 2 %): the paper's
+    impulsive start, a ramped start with absorbing walls, and an impulsive start with the grains' affine velocity
+    field."""
+
+    def make(folder: Path) -> None:
+        table = sweep_summary(folder / "c", "--set", "sweep.grid={s: [0.5]}", "--set", f"sweep.zip={STARTS}")
+        assert (table["status"] == "completed").all(), table
+
+    out = shared(tmp_path_factory, "drive_starts", make) / "c"
+    table = pd.read_csv(out / "summary.csv")
+    table["run_dir"] = [out / run_id for run_id in table["run_id"]]
+    return table.set_index("loading.start")
+
+
+def test_an_impulsive_start_rings_and_a_ramped_start_with_absorbing_walls_does_not(starts):
+    """The wave the start makes: the rms of the instantaneous gap between the contacts' syy and the driven walls'
+    over the first 0.5 % of strain (a quasi-static sample has none; the stress swinging with the wave makes it).  The
+    paper's start makes a measurable one; the ramped, absorbing start cuts it below a quarter (measured here: 0.049
+    against 0.0059), and the affine start below a half (0.0095)."""
+    impulsive = starts.loc["impulsive", "start_gap_rms"]
+    absorbing = starts.loc["ramp", "start_gap_rms"]
+    affine = starts.loc["affine", "start_gap_rms"]
+    print(f"start_gap_rms: impulsive {impulsive:.4f}, ramp + absorber {absorbing:.4f}, affine {affine:.4f}")
+    assert impulsive >= 0.01, "the paper's impulsive start makes a measurable wave"
+    assert absorbing <= 0.25 * impulsive
+    assert affine <= 0.5 * impulsive
+    # The same packing each time: the starts differ, not the samples.
+    compacted = starts["solid_fraction_compacted"].to_numpy()
+    assert (compacted == compacted[0]).all()
+
+
+def test_the_absorbing_walls_hold_the_papers_mean_load(starts):
+    """The dashpots act on fluctuations only: over the steady window the lateral walls' stress is p to 1 %, and the
+    contacts' stress is the walls' to 1 % (both normal components), as for the paper's walls.  (Over a window of
+    1 % of strain at this size it was 1.3 % off: the lateral dashpots also meet the slow fluctuations of the
+    sample's dilation, and their force averages out as 1 / window; README.)"""
+    run = starts.loc["ramp"]
+    pressure = 1.0e4  # tiny.yaml's loading.confining_pressure (the default)
+    print(f"lateral stress / p - 1: absorbing {run['lateral_stress'] / pressure - 1.0:+.4f}")
+    assert abs(run["lateral_stress"] / pressure - 1.0) <= 0.01, run["lateral_stress"]
+    assert abs(run["sxx_gap_steady"]) <= 0.01
+    assert abs(run["syy_gap_steady"]) <= 0.01
+    paper = starts.loc["impulsive"]
+    assert abs(paper["lateral_stress"] / pressure - 1.0) <= 0.01
+
+
+def test_the_drive_acts_in_every_step_of_the_shear_and_only_where_asked(starts):
+    """The drive's runner is in the scene only where the start is ramped or the walls absorb, and there it ran in
+    every step of the shear (its own count against the engine's shear steps); its estimates are recorded."""
+    for kind, run in starts.iterrows():
+        info = engine_info(Path(run["run_dir"]))
+        runners = info["engines"].count("PyRunner")
+        drive = info["drive"]
+        assert drive["start"] == kind
+        if kind == "ramp":
+            assert runners == 2, info["engines"]
+            assert drive["steps"] == info["shear_steps"] > 0
+            assert drive["absorber"] == 1.0
+            assert len(drive["dashpots"]) == 2
+            assert min(drive["dashpots"]) > 0
+            assert drive["ramp_time_s"] == pytest.approx(3.0 * drive["wave_period_estimate_s"], rel=1e-12)
+            # The period estimated from the contacts (affine) against the one measured in the series: the same order.
+            ratio = run["wave_period_steps"] / drive["wave_period_estimate_steps"]
+            print(f"measured / estimated period: {ratio:.2f}")
+            assert 0.3 < ratio < 30
+        else:
+            assert runners == 1, info["engines"]
+            assert drive["steps"] == 0
+
+
+@pytest.fixture(scope="module")
+def absorbing_reference(tmp_path_factory, yade_available) -> Path:
+    """test_checkpoints' scene (200 disks to 4 %) with a ramped start and absorbing walls, uninterrupted."""
+
+    def make(folder: Path) -> None:
+        done = sweep(folder, *ABSORBING, "--set", "execution.checkpoint_minutes=null")
+        assert done.returncode == 0, done.stderr
+
+    return shared(tmp_path_factory, "drive_reference", make)
+
+
+def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(tmp_path, absorbing_reference):
+    """The drive's state (running means, estimates, ramp) is in the checkpoint: after kill -9 in the shear the
+    resumed run's series is the uninterrupted run's, the first row after the restart to the order in which
+    reloaded contacts are summed (1e-14 of p), the next four to 1e-9 (chaos; test_checkpoints' reasoning).  A drive
+    restarted from scratch (means reset to p W t, the ramp started again) moves the walls by its dashpots' forces
+    at once, orders of magnitude above either bound."""
+    (reference_dir,) = [p.parent for p in absorbing_reference.glob("*/result.h5")]
+    out = tmp_path / "c"
+    copy_packings(absorbing_reference, out)
+    proc = start(out, *ABSORBING)
+    run_dir, pid, found = frozen_when(proc, out, sealed_in("shear"), what="a shear checkpoint")
+    stop(proc, pid, signal.SIGKILL)
+    assert state.read_status(run_dir)["status"] == "interrupted"
+    resumed = sweep(out, *ABSORBING)
+    assert resumed.returncode == 0, resumed.stderr
+    (restart,) = engine_info(run_dir)["restarts"]
+    assert restart["stage"] == "shear"
+    assert restart["step"] == found["step"]
+    assert found["strain"] > 0.0
+    ours, theirs = series(run_dir, "shear"), series(reference_dir, "shear")
+    # The walls move by their dashpots, so the step the target strain is reached at is chaos's after the restart
+    # (measured: one row more or less); up to the shorter run's end the rows are at the same steps.
+    n = min(len(ours), len(theirs))
+    assert abs(len(ours) - len(theirs)) <= 2
+    steps = ours.index.to_numpy()[:n]
+    assert list(steps) == list(theirs.index[:n]), "rows at the same steps, none lost or twice"
+    before = steps[steps <= restart["step"]]
+    pd.testing.assert_frame_equal(ours.loc[before, STRESSES], theirs.loc[before, STRESSES], rtol=0, atol=0)
+    after = steps[steps > restart["step"]][:5]
+    assert len(after) == 5
+    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
+    print(f"after the restart: {gap.max(axis=1).to_numpy()}")
+    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.to_numpy().max() <= 1e-9, gap
+    info = engine_info(run_dir)
+    assert info["drive"]["steps"] == info["shear_steps"]
+    assert info["drive"]["wave_period_estimate_s"] == engine_info(reference_dir)["drive"]["wave_period_estimate_s"]
+    assert not (run_dir / checkpoint.FOLDER).exists()
+    assert np.isfinite(ours["p"]).all()

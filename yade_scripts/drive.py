@@ -1,0 +1,223 @@
+"""The shear's drive: how the walls start, and dashpots that absorb the sample's wave at the walls (YADE).
+
+The paper's walls start at full speed at once (``loading.start: impulsive``): the driven walls hit the sample
+with a velocity jump, and the wave it starts rings between them, weakly damped (its amplitude grows with the
+sample's size).  This part offers, for the shear only:
+
+- ``start: ramp``: the driven walls' speed ramps as (1 - cos(pi t / T_r)) / 2 over ``ramp_periods`` fundamental
+  periods T = 2 H / c, so that the drive has little content at the sample's frequencies;
+- ``start: affine``: full speed at once, with every grain given the affine velocity of the axial drive
+  (v_y = -rate (y - y_mid)), so that no velocity jump meets the grains;
+- ``absorber``: a Lysmer-Kuhlemeyer dashpot C = factor x Z x wall length x thickness (Z = rho c, the sample's
+  impedance) on each wall's *fluctuation* only.  A driven wall is freed along its axis and pushed by its load's
+  running mean F_mean plus a dashpot C (v_drive - v) toward the drive's velocity, so that it moves at
+  v_drive + (F - F_mean) / C once its (small) inertia has followed; a lateral wall's force is corrected by
+  -C (v - v_mean), its outward velocity's deviation from its running mean, less that correction's own running
+  mean (so that a drifting velocity does not bias the confining pressure).  The mean load on the walls is the
+  paper's, and no force acts on the grains but through the walls.
+
+  A driven wall cannot simply be *moved* at v_drive + (F - F_mean) / C: the contacts' own dashpots answer a
+  wall's velocity within the step, and with C of the order of their sum over the wall's contacts that loop is
+  unstable at once (measured: the wall's load alternated in sign and doubled every two steps).  Through the
+  wall's mass (one layer of grains) the correction is an explicit force, stable for C dt / m_wall < 2 (~0.1 here),
+  and the mass is small against C at the wave's frequencies (m_wall w / C ~ pi d / H).
+
+The wave speed is the affine estimate from the contacts at the start of the shear: c_y^2 = sum kn (l_y n_y)^2 /
+sum m (over grain contacts: kn the contact stiffness, l the branch vector, n the normal; m the grains' masses),
+the P-wave modulus of the contact network over its density; c_x likewise.  Z_y = rho c_y, so the top and bottom
+walls' dashpot is C_y = sqrt(S_y M) / H (S_y = sum kn (l_y n_y)^2, M the grains' mass, H the box height) and
+the lateral walls' C_x = sqrt(S_x M) / W.  The estimate and the measured period (``granscalp.reduce``) stand side
+by side in the results.
+
+The ramp and the dashpots act every step, from a PyRunner of their own (``SCENE.drive.step()``) placed before
+the controller; the default scene has none (nothing added to what the paper's walls need).
+"""
+
+import math
+
+import assembly
+import kinematics
+import yade
+from boundary import WALL_BOTTOM, WALL_LEFT, WALL_RIGHT, WALL_TOP
+from yade.minieigenHP import Vector3
+
+O = yade.Omega()
+
+
+class WallDrive:
+    """The shear's start and the absorbing walls.
+
+    Parameters
+    ----------
+    state : run_state.DriveState
+        Its estimates and running means (saved by checkpoints).
+    boundary : boundary.WallBox
+        The walls.
+    loading : dict
+        The resolved ``loading`` section: ``start``, ``ramp_periods``, ``absorber``, ``absorber_memory``.
+    pressure, thickness : float
+        Confining pressure (Pa) and disk thickness (m).
+    engines : list of dict
+        The scene's ``shear_engines`` (``granscalp.scene.shear_engines``): the runner of :meth:`step`, or none.
+    """
+
+    def __init__(self, state, boundary, loading, pressure, thickness, engines):
+        self.state = state
+        self.engines = engines
+        self.boundary = boundary
+        self.kind = str(loading["start"])
+        self.ramp_periods = float(loading["ramp_periods"])
+        self.factor = loading["absorber"]
+        self.memory = float(loading["absorber_memory"])
+        self.pressure = pressure
+        self.thickness = thickness
+
+    @property
+    def per_step(self):
+        """Whether the drive acts every step (a ramp or dashpots)."""
+        return self.kind == "ramp" or self.factor is not None
+
+    def holds_lateral_walls(self):
+        """The dashpots set the lateral walls' force every step (the controller's confinement stands aside)."""
+        return self.factor is not None and self.state.drive_started
+
+    # ----------------------------------------------------------------- start
+    def start(self, velocity, strain_rate):
+        """Set the drive up at the start of the shear, after ``boundary.drive`` set the driven walls at +-v/2
+        (``velocity`` v, m/s, of axial ``strain_rate``, 1/s): estimates, the start's kind, the per-step runner."""
+        st = self.state
+        st.drive_started = True
+        st.drive_t0 = float(O.time)
+        st.drive_velocity = float(velocity)
+        x0, x1, y0, y1 = self.boundary.box()
+        if self.factor is not None:
+            load = self.pressure * self.thickness * (x1 - x0)  # the compacted packing's, at rest
+            st.mean_load = [load, load]  # compression positive
+            st.mean_lateral_velocity = [0.0, 0.0]
+            st.mean_lateral_dashpot = [0.0, 0.0]
+        if self.kind == "affine":
+            y_mid = 0.5 * (y0 + y1)
+            for b in O.bodies:
+                if b.id >= 4:
+                    b.state.vel = Vector3(0.0, -strain_rate * (b.state.pos[1] - y_mid), 0.0)
+        if self.kind == "ramp":
+            self.set_driven(0.0, 0.0, 0.0)
+        if self.factor is not None:
+            for wid in (WALL_BOTTOM, WALL_TOP):
+                O.bodies[wid].state.blockedDOFs = "xzXYZ"  # free along y: the dashpot's force moves it
+        if self.per_step != bool(self.engines):
+            raise RuntimeError(
+                "drive: start %s, absorber %s, but the scene's shear engines are %s"
+                % (self.kind, self.factor, self.engines)
+            )
+        if self.engines:
+            engines = O.engines
+            assert type(engines[-1]).__name__ == "PyRunner", "the controller is the last engine"
+            O.engines = engines[:-1] + [assembly.instantiate(spec) for spec in self.engines] + [engines[-1]]
+
+    def estimate(self):
+        """The wave speeds, the fundamental period, the ramp's length and the dashpots, from the contacts of the
+        shear's first step (a reused packing's contacts are detected in it)."""
+        st = self.state
+        x0, x1, y0, y1 = self.boundary.box()
+        sx, sy, mass = network_moduli()
+        if sy <= 0.0 or sx <= 0.0:
+            raise RuntimeError("drive: no grain contacts to estimate the wave speed from")
+        wave = kinematics.affine_wave(sx, sy, mass, x1 - x0, y1 - y0)
+        st.wave_speed, st.wave_period_estimate = wave["wave_speed"], wave["period"]
+        st.ramp_time = self.ramp_periods * st.wave_period_estimate if self.kind == "ramp" else 0.0
+        st.memory_time = self.memory * st.wave_period_estimate
+        if self.factor is not None:
+            f = float(self.factor)
+            st.dashpots = [f * math.sqrt(sx * mass) / (x1 - x0), f * math.sqrt(sy * mass) / (y1 - y0)]
+
+    # ----------------------------------------------------------------- every step
+    def ramp(self):
+        """The drive's fraction of full speed now: (1 - cos(pi t / T_r)) / 2 over the ramp, then 1."""
+        st = self.state
+        t = O.time - st.drive_t0
+        if t >= st.ramp_time:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * t / st.ramp_time))
+
+    def set_driven(self, speed, out_bottom, out_top):
+        """The driven walls' velocities: each at ``speed`` (m/s) inward, less its outward correction (m/s)."""
+        bodies = O.bodies
+        bodies[WALL_BOTTOM].state.vel = Vector3(0.0, speed - out_bottom, 0.0)
+        bodies[WALL_TOP].state.vel = Vector3(0.0, -speed + out_top, 0.0)
+
+    def step(self):
+        """One step's drive: the ramp, and the dashpots on the walls' fluctuations (read from the step just done):
+        forces applied from the next step on."""
+        st = self.state
+        st.drive_steps += 1
+        if not st.wave_period_estimate:
+            self.estimate()
+        speed = 0.5 * st.drive_velocity * self.ramp()
+        if self.factor is None:
+            self.set_driven(speed, 0.0, 0.0)
+            return
+        forces = self.boundary.step_wall_forces()  # YADE's contact forces of this step, kept for the controller
+        alpha = min(1.0, float(O.dt) / st.memory_time)
+        cx, cy = st.dashpots
+        load = (-forces[WALL_BOTTOM], forces[WALL_TOP])
+        mean = st.mean_load
+        mean[0] += alpha * (load[0] - mean[0])
+        mean[1] += alpha * (load[1] - mean[1])
+        bodies = O.bodies
+        v_bottom, v_top = float(bodies[WALL_BOTTOM].state.vel[1]), float(bodies[WALL_TOP].state.vel[1])
+        self.boundary.set_wall_force(WALL_BOTTOM, (0.0, mean[0] + cy * (speed - v_bottom)))
+        self.boundary.set_wall_force(WALL_TOP, (0.0, -mean[1] + cy * (-speed - v_top)))
+        out = (-float(bodies[WALL_LEFT].state.vel[0]), float(bodies[WALL_RIGHT].state.vel[0]))
+        vmean, fmean = st.mean_lateral_velocity, st.mean_lateral_dashpot
+        x0, x1, y0, y1 = self.boundary.box()
+        fx = self.pressure * self.thickness * (y1 - y0)
+        applied = []
+        for k in (0, 1):
+            vmean[k] += alpha * (out[k] - vmean[k])
+            dashpot = cx * (out[k] - vmean[k])
+            # The dashpot's own running mean taken off: a drifting velocity (the sample dilating less and less)
+            # leaves v - v_mean at -tau dv/dt, whose force would bias the confining pressure (measured: -2.2 % of
+            # p at 1,000 disks); what is left averages to zero.
+            fmean[k] += alpha * (dashpot - fmean[k])
+            applied.append(fx + dashpot - fmean[k])
+        self.boundary.set_wall_force(WALL_LEFT, (applied[0], 0.0))
+        self.boundary.set_wall_force(WALL_RIGHT, (-applied[1], 0.0))
+
+    # ----------------------------------------------------------------- record
+    def record(self, dt):
+        """What the drive did, for ``engine.json`` (``dt``: the time step, s, to express times in steps)."""
+        st = self.state
+        if not st.drive_started:
+            return None
+        if not st.wave_period_estimate:
+            return {"start": self.kind, "absorber": self.factor, "steps": st.drive_steps}
+        return {
+            "steps": st.drive_steps,
+            "start": self.kind,
+            "absorber": self.factor,
+            "wave_speed_estimate": st.wave_speed,
+            "wave_period_estimate_s": st.wave_period_estimate,
+            "wave_period_estimate_steps": st.wave_period_estimate / dt,
+            "ramp_time_s": st.ramp_time,
+            "memory_time_s": st.memory_time,
+            "dashpots": st.dashpots,
+        }
+
+
+def network_moduli():
+    """``kinematics.network_moduli`` of the grain contacts now (each contact's own kn), and the grains' mass M (kg)."""
+    rows = []
+    bodies = O.bodies
+    for i in O.interactions:
+        if not i.isReal or i.id1 < 4 or i.id2 < 4:
+            continue
+        n = i.geom.normal
+        branch = bodies[i.id2].state.pos - bodies[i.id1].state.pos
+        rows.append((float(i.phys.kn), float(branch[0]), float(branch[1]), float(n[0]), float(n[1])))
+    mass = sum(float(b.state.mass) for b in bodies if b.id >= 4)
+    if not rows:
+        return 0.0, 0.0, mass
+    kn, lx, ly, nx, ny = zip(*rows)
+    sx, sy = kinematics.network_moduli(kn, lx, ly, nx, ny)
+    return sx, sy, mass
