@@ -19,6 +19,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from scipy import stats
 
@@ -79,6 +80,20 @@ def rates(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def mean_checks(frame: pd.DataFrame) -> pd.DataFrame:
+    """Consecutive windows of one run against each other: the difference of their mean q/p over its error
+    sqrt(sem_1^2 + sem_2^2).  Steady windows with honest errors give scores of rms 1."""
+    out = []
+    for run, g in frame.groupby("run"):
+        g = g.sort_values("window")
+        for (_, a), (_, b) in zip(g.iloc[:-1].iterrows(), g.iloc[1:].iterrows()):
+            z = (b["qp_mean"] - a["qp_mean"]) / np.hypot(a["qp_sem"], b["qp_sem"])
+            out.append({"run": run, "windows": f"{a['window']} / {b['window']}", "z": z})
+    table = pd.DataFrame(out)
+    rms = table.groupby("windows")["z"].apply(lambda z: float(np.sqrt(np.mean(z**2))))
+    return rms.reset_index().rename(columns={"z": "rms_z"})
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path)
@@ -90,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         print()
         print(rates(frame).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print()
+        print(mean_checks(frame).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return 0
 
 

@@ -61,7 +61,8 @@ def run_row(run_dir: Path) -> dict:
     snapshots = store.read_snapshots(run_dir)
     compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
     thickness = params["sample"]["thickness"]
-    period = reduce.wave_period_estimate(compacted[-1], params["kn"], params["sample"]["density"], thickness)
+    kt = params["kn"] * params["material"]["stiffness_ratio"]
+    period = reduce.wave_period_estimate(compacted[-1], params["kn"], kt, params["sample"]["density"], thickness)
     out = reduce.steady_state(reduced, dense, params["loading"]["steady_state_start"], period)
     drive = info.get("drive") or {}
     pressure = params["loading"]["confining_pressure"]

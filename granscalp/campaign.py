@@ -178,9 +178,9 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     dense = reduce.series(tables["history"], thickness)
     compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
-    period = reduce.wave_period_estimate(
-        compacted[-1], normal_stiffness(spec.params), spec.params["sample"]["density"], thickness
-    )
+    kn = normal_stiffness(spec.params)
+    kt = kn * spec.params["material"]["stiffness_ratio"]
+    period = reduce.wave_period_estimate(compacted[-1], kn, kt, spec.params["sample"]["density"], thickness)
     summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"], period)
     curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)

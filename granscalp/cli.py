@@ -143,6 +143,9 @@ def _execute(cfg: config.Config, folder: Path, backend: execute.Backend, **optio
         return 0
     _emit(outcome.table[["run_id", "s", "b", "status", "qp_peak", "qp_star", "qp_star_sem", "wall_time_s"]], "table")
     click.echo(f"summary: {outcome.summary_path}")
+    note = summary.drift_note(outcome.table)
+    if note:
+        click.echo(note)
     bad = outcome.incomplete
     if len(bad):
         hint = " (failed runs restart only with --retry-failed)" if (bad["status"] == RunState.FAILED).any() else ""

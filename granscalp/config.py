@@ -320,9 +320,9 @@ class Loading:
     )
     absorber: float | None = _f(
         None,
-        Number(lo=0.0, lo_open=True, optional=True),
-        "dashpots on the walls' fluctuations, as a factor of the sample's impedance rho c (wall length x "
-        "thickness); null: none (the paper's walls)",
+        Number(lo=0.0, hi=2.0, lo_open=True, optional=True),
+        "dashpots on the walls' fluctuations, as a factor of the sample's affine impedance rho c (wall length x "
+        "thickness); null: none (the paper's walls); above 2 the explicit dashpots near their stability limit",
     )
     absorber_memory: float = _f(
         2.0, POSITIVE, "the time constant of the walls' running means the absorber acts against, in fundamental periods"

@@ -39,6 +39,7 @@ SCRIPT_FILES = (
     "controller.py",
     "boundary.py",
     "drive.py",
+    "absorber.py",
     "recorder.py",
     "guards.py",
     "stop_rule.py",

@@ -186,15 +186,16 @@ START_STRAIN = 0.005
 WAVE_BAND = (1.0, 5.0)
 
 
-def wave_period_estimate(snapshot: dict, kn: float, density: float, thickness: float) -> float:
+def wave_period_estimate(snapshot: dict, kn: float, kt: float, density: float, thickness: float) -> float:
     """The affine fundamental period 2 H / c_y (s) of a snapshot's packing (``kinematics.affine_wave``: grain
-    contacts of stiffness ``kn``, N/m; disks of ``density``, kg/m^3, and ``thickness``, m; H between the driven
-    walls), nan without grain contacts."""
+    contacts of normal and tangential stiffness ``kn``, ``kt``, N/m, the configured ones: the CohFrict law's vary
+    with the radii, the engine's estimate reads each contact's; disks of ``density``, kg/m^3, and ``thickness``,
+    m; H between the driven walls), nan without grain contacts."""
     contacts, bodies, walls = snapshot["contacts"], snapshot["bodies"], snapshot["walls"]
     grains = contacts[~contacts["wall"].astype(bool)]
     if not len(grains):
         return float("nan")
-    sx, sy = kinematics.network_moduli(kn, grains["lx"], grains["ly"], grains["nx"], grains["ny"])
+    sx, sy = kinematics.network_moduli(kn, kt, grains["lx"], grains["ly"], grains["nx"], grains["ny"])
     mass = float(np.sum(density * np.pi * bodies["r"].to_numpy() ** 2 * thickness))
     width, height = walls["x_right"] - walls["x_left"], walls["y_top"] - walls["y_bottom"]
     return kinematics.affine_wave(sx, sy, mass, width, height)["period"]
@@ -316,16 +317,14 @@ def steady_state(
         # carries none on average, but its contact forces can sit off centre), the normal components do not.
         out["sxx_gap_steady"] = float(window["sxx"].mean() / window["wall_sxx"].mean() - 1.0)
         out["syy_gap_steady"] = float(window["syy"].mean() / window["wall_syy"].mean() - 1.0)
-    before = shear[shear["strain"] < min(start_strain, START_STRAIN) - 1e-9]
+    before = shear[(shear["strain"] < min(start_strain, START_STRAIN) - 1e-9) & (shear["wall_syy"] > 0)]
     if len(before):
         gap = (before["syy"] - before["wall_syy"]) / before["wall_syy"]
         out["start_gap_rms"] = float(np.sqrt(np.mean(gap**2)))
     estimate = None
-    if period_estimate_s is not None and len(window):
-        steps_per_s = (window["step"].iloc[-1] - window["step"].iloc[0]) / (
-            window["time"].iloc[-1] - window["time"].iloc[0]
-        )
-        estimate = float(period_estimate_s * steps_per_s)
+    span = float(window["time"].iloc[-1] - window["time"].iloc[0]) if len(window) > 1 and "time" in window else 0.0
+    if period_estimate_s is not None and np.isfinite(period_estimate_s) and span > 0:
+        estimate = float(period_estimate_s * (window["step"].iloc[-1] - window["step"].iloc[0]) / span)
         out["wave_period_estimate_steps"] = estimate
     out.update(standing_wave(window, estimate))
     return out

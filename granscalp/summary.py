@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import campaign, grading, state, store, sweep
+from . import campaign, grading, state, store, sweep, uncertainty
 from .yade_scripts import contract
 
 COLUMNS = [
@@ -123,3 +123,19 @@ def write(out: Path, frame: pd.DataFrame) -> Path:
     path = Path(out) / "summary.csv"
     state.write_atomic(path, frame.to_csv(index=False))
     return path
+
+
+def drift_note(frame: pd.DataFrame) -> str | None:
+    """One line on the completed runs whose q/p drifts over the steady window (``qp_drifting``), saying what it
+    means, or None when none does."""
+    if "qp_drifting" not in frame:
+        return None
+    done = frame[frame["status"] == state.RunState.COMPLETED]
+    drifting = done[done["qp_drifting"].fillna(False).astype(bool)]
+    if not len(drifting):
+        return None
+    return (
+        f"note: {len(drifting)} of {len(done)} runs drift over the steady window (q/p moves by more than "
+        f"{uncertainty.drift_threshold():.2f} errors of its slope): their (q/p)* is the mean of a moving window; "
+        f"shear further or start loading.steady_state_start later ({', '.join(drifting['run_id'])})"
+    )

@@ -10,37 +10,70 @@
   is one number with a known bias and is what kim-convergence's ``uncorrelated_samples`` also builds on.
   These live in ``yade_scripts/steady.py`` (numpy only), so that the engine's stopping rule
   (``loading.target_ci``) uses the very lines the host reports with.
-* Drift: the least-squares slope of the series against its abscissa (axial strain), with its standard
-  error inflated by tau of the residuals; ``drifting`` when the slope is more than 1.96 standard errors
-  from zero: a 5 % nominal false-alarm rate, measured 6.8 +- 0.2 % on stationary AR(1) series (tau = 19
-  rows, n = 3000, 12,000 draws) because tau is estimated from the residuals (4.3-5 % with the true tau;
-  tests/test_uncertainty.py).
+* Drift: the least-squares slope of the series' five batch means (equal consecutive batches) against their
+  abscissae (axial strain), its standard error from their residuals, and ``drifting`` when the slope is more
+  than t_{0.975, 3} = 3.18 standard errors from zero: a 5 % false-alarm rate wherever a batch is long against
+  the series' correlation time (tests/test_uncertainty.py).  The earlier test (the slope of every row, its error
+  inflated by tau of the residuals, 1.96 errors) fired on 4 of 24 steady windows of real series (1,000 disks,
+  15-60 % strain, configs/drift.yaml), with slopes of both signs: their seed-to-seed scatter was 1.48x the
+  errors it reported (tau is underestimated on series of 5-60 independent samples with slow fluctuations); five
+  batch means gave 1.12x and no flag (eight: 1.27x, ten: 1.40x).  Given a known tau (``tau=``) the row-wise
+  test is kept, for the comparison.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy import special
 
 from .yade_scripts.steady import autocorrelation_time, mean_error, mser_start
 
-__all__ = ["DRIFT_Z", "autocorrelation_time", "drift", "mean_error", "mser_start"]
+__all__ = ["DRIFT_BATCHES", "DRIFT_Z", "autocorrelation_time", "drift", "drift_threshold", "mean_error", "mser_start"]
 
-#: Two-sided 5 % threshold of the drift test, in standard errors.
+#: Two-sided 5 % threshold of the row-wise drift test with a known tau, in standard errors.
 DRIFT_Z = 1.96
+#: Batch means the drift test regresses (their t quantile has DRIFT_BATCHES - 2 degrees of freedom).
+DRIFT_BATCHES = 5
+
+
+def drift_threshold(batches: int = DRIFT_BATCHES) -> float:
+    """The two-sided 5 % threshold of the batch-means drift test: t_{0.975, batches - 2}."""
+    return float(special.stdtrit(batches - 2, 0.975))
 
 
 def drift(x: np.ndarray, values: np.ndarray, tau: float | None = None) -> dict:
-    """Least-squares slope of ``values`` against ``x``, its standard error inflated by tau (of the residuals,
-    unless given), and the flag."""
+    """The drift of ``values`` against ``x``: slope (per unit of x), its standard error and the flag.
+
+    Without ``tau``: the least-squares slope of the :data:`DRIFT_BATCHES` batch means against the batches' mean
+    x, its error from their residuals, flagged beyond :func:`drift_threshold`.  With ``tau`` (rows, known): the
+    slope of every row, its error inflated by sqrt(tau), flagged beyond :data:`DRIFT_Z`.
+    """
     x, values = np.asarray(x, dtype=float), np.asarray(values, dtype=float)
     keep = np.isfinite(x) & np.isfinite(values)
     x, values = x[keep], values[keep]
     if x.size < 4 or np.ptp(x) == 0:
         return {"slope": np.nan, "slope_sem": np.nan, "drifting": False}
+    if tau is None:
+        return _batch_drift(x, values, DRIFT_BATCHES)
     xc = x - x.mean()
     slope = float(np.dot(xc, values - values.mean()) / np.dot(xc, xc))
     residual = values - values.mean() - slope * xc
-    tau = autocorrelation_time(residual) if tau is None else tau  # of the residuals: a trend is no correlation
     sem_ols = np.sqrt(np.dot(residual, residual) / (x.size - 2) / np.dot(xc, xc))
     sem = float(sem_ols * np.sqrt(tau))
     return {"slope": slope, "slope_sem": sem, "drifting": bool(abs(slope) > DRIFT_Z * sem)}
+
+
+def _batch_drift(x: np.ndarray, values: np.ndarray, batches: int) -> dict:
+    """The batch-means drift test (see :func:`drift`); rows beyond a whole number of batches, at the window's start,
+    are left out."""
+    size = x.size // batches
+    if size < 2:
+        return {"slope": np.nan, "slope_sem": np.nan, "drifting": False}
+    cut = x.size - size * batches
+    xb = x[cut:].reshape(batches, size).mean(axis=1)
+    yb = values[cut:].reshape(batches, size).mean(axis=1)
+    xc = xb - xb.mean()
+    slope = float(np.dot(xc, yb - yb.mean()) / np.dot(xc, xc))
+    residual = yb - yb.mean() - slope * xc
+    sem = float(np.sqrt(np.dot(residual, residual) / (batches - 2) / np.dot(xc, xc)))
+    return {"slope": slope, "slope_sem": sem, "drifting": bool(abs(slope) > drift_threshold(batches) * sem)}

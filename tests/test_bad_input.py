@@ -72,7 +72,7 @@ CASES = [
         OK + "loading:\n  export_interval: 0.2\n", [], ["export_interval", "at most half"], id="too_few_exports"
     ),
     pytest.param(OK + "loading:\n  start: gentle\n", [], ["loading.start", "ramp", "'gentle'"], id="unknown_start"),
-    pytest.param(OK + "loading:\n  absorber: 0\n", [], ["loading.absorber", "> 0 or null", "0"], id="absorber_zero"),
+    pytest.param(OK + "loading:\n  absorber: 0\n", [], ["loading.absorber", "(0, 2] or null", "0"], id="absorber_zero"),
     pytest.param(
         OK + "loading:\n  absorber: 1.0\neffects:\n  gravity: 9.81\ncompaction:\n  friction: 0.3\n",
         [],

@@ -6,7 +6,10 @@ shear checkpoint as the uninterrupted run.
 
 from __future__ import annotations
 
+import json
+import shutil
 import signal
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -89,13 +92,28 @@ def test_the_drive_acts_in_every_step_of_the_shear_and_only_where_asked(starts):
             assert len(drive["dashpots"]) == 2
             assert min(drive["dashpots"]) > 0
             assert drive["ramp_time_s"] == pytest.approx(3.0 * drive["wave_period_estimate_s"], rel=1e-12)
-            # The period estimated from the contacts (affine) against the one measured in the series: the same order.
-            ratio = run["wave_period_steps"] / drive["wave_period_estimate_steps"]
-            print(f"measured / estimated period: {ratio:.2f}")
-            assert 0.3 < ratio < 30
+            # The engine's estimate (YADE's contacts at the shear's first step, each contact's kn and ks) against the
+            # reduction's (the compacted snapshot's contacts, the configured stiffnesses): one packing, two readings.
+            print(
+                f"period estimate: engine {drive['wave_period_estimate_steps']:.2f} steps, "
+                f"host {run['wave_period_estimate_steps']:.2f}"
+            )
+            assert run["wave_period_estimate_steps"] == pytest.approx(drive["wave_period_estimate_steps"], rel=0.01)
+            # The springs toward the drive's position keep the walls' mean rate the drive's: over the steady window
+            # the axial strain grows at the configured rate to 1 % (the walls sit behind the drive by the springs'
+            # stretch L / K, which moves only as the load does: here 5 % of the drive's travel at the end).
+            shear = series(Path(run["run_dir"]), "shear")
+            window = shear[shear["strain"] >= 0.02]
+            rate = np.polyfit(window["time"], window["strain"], 1)[0]
+            lags = np.abs(drive["wall_lag_m"]) / drive["drive_travel_m"]
+            print(
+                f"strain rate / the drive's: {rate / info['strain_rate']:.4f}; walls behind it by {lags} of its travel"
+            )
+            assert rate == pytest.approx(info["strain_rate"], rel=0.01)
         else:
             assert runners == 1, info["engines"]
             assert drive["steps"] == 0
+            assert np.isfinite(run["wave_period_estimate_steps"])
 
 
 @pytest.fixture(scope="module")
@@ -129,10 +147,12 @@ def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(
     assert restart["step"] == found["step"]
     assert found["strain"] > 0.0
     ours, theirs = series(run_dir, "shear"), series(reference_dir, "shear")
-    # The walls move by their dashpots, so the step the target strain is reached at is chaos's after the restart
-    # (measured: one row more or less); up to the shorter run's end the rows are at the same steps.
+    # The walls move by their springs and dashpots (they sit behind the drive by the load over the springs'
+    # stiffness), so the step the target strain is reached at is chaos's after the restart (measured: 400 steps
+    # of 30,000 apart); both reach it, and up to the shorter run's end the rows are at the same steps.
     n = min(len(ours), len(theirs))
-    assert abs(len(ours) - len(theirs)) <= 2
+    for folder in (run_dir, reference_dir):
+        assert engine_info(folder)["target"]["stop_strain"] >= 0.04 - 1e-9
     steps = ours.index.to_numpy()[:n]
     assert list(steps) == list(theirs.index[:n]), "rows at the same steps, none lost or twice"
     before = steps[steps <= restart["step"]]
@@ -148,3 +168,23 @@ def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(
     assert info["drive"]["wave_period_estimate_s"] == engine_info(reference_dir)["drive"]["wave_period_estimate_s"]
     assert not (run_dir / checkpoint.FOLDER).exists()
     assert np.isfinite(ours["p"]).all()
+
+
+def test_the_engine_runs_no_pyrunner_command_but_its_own(starts, tmp_path):
+    """The scene description is data: a params.json whose runner carries any other command is refused by the engine
+    before any step (exit 1, the command named), and the command never runs."""
+    run_dir = tmp_path / "tampered"
+    shutil.copytree(Path(starts.loc["ramp", "run_dir"]), run_dir)
+    marker = tmp_path / "ran"
+    params = json.loads((run_dir / "params.json").read_text())
+    (runner,) = params["scene"]["shear_engines"]
+    runner["args"]["command"] = f"open({str(marker)!r}, 'w').close()"
+    for spec in params["scene"]["engines"]:
+        if spec["class"] == "PyRunner":
+            spec["args"]["command"] = runner["args"]["command"]
+    (run_dir / "params.json").write_text(json.dumps(params))
+    done = subprocess.run(["sh", str(run_dir / "run.sh")], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 1, done.stderr
+    assert "is not one of" in done.stderr
+    assert runner["args"]["command"] in done.stderr
+    assert not marker.exists()

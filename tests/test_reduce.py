@@ -156,7 +156,8 @@ def test_steady_state_from_the_dense_series_and_fabric_from_the_snapshots():
 
 def test_the_affine_wave_of_a_square_lattice_is_the_chains():
     """kinematics.affine_wave on a square lattice of n x n equal disks (diameter d, mass m, contacts of stiffness k
-    along x and y): S_x = n (n - 1) k d^2, so c_x = d sqrt(k (n - 1) / (n m)), the chain's sound speed d sqrt(k / m)
+    along x and y; axis-aligned contacts bend no tangential spring under an axial strain): S_x = n (n - 1) k d^2,
+    so c_x = d sqrt(k (n - 1) / (n m)), the chain's sound speed d sqrt(k / m)
     for large n, and the period 2 H / c_y with H = n d."""
     from granscalp.yade_scripts import kinematics
 
@@ -165,7 +166,7 @@ def test_the_affine_wave_of_a_square_lattice_is_the_chains():
     lx = np.r_[np.full(horizontal, d), np.zeros(horizontal)]
     ly = np.r_[np.zeros(horizontal), np.full(horizontal, d)]
     nx, ny = lx / d, ly / d
-    sx, sy = kinematics.network_moduli(k, lx, ly, nx, ny)
+    sx, sy = kinematics.network_moduli(k, 0.5 * k, lx, ly, nx, ny)
     assert sx == pytest.approx(horizontal * k * d**2, rel=1e-12)
     assert sy == pytest.approx(sx, rel=1e-12)
     wave = kinematics.affine_wave(sx, sy, n * n * m, n * d, n * d)
@@ -188,3 +189,43 @@ def test_the_wave_band_holds_the_wave_and_not_the_slow_flow():
     # The periodogram's highest peak is the slow swing's: the measured period alone is fooled by it, the band not.
     assert out["wave_period_steps"] == pytest.approx(20 * period, rel=1e-9)
     assert np.isnan(reduce.standing_wave(window)["wave_band_amplitude"])
+
+
+def test_the_affine_moduli_are_the_stress_of_an_affine_strain():
+    """kinematics.network_moduli against the stress an affine axial strain e gives, contact by contact: the ends of
+    a contact of branch l move apart by e l_y e_y (for S_y), the force is kn (d.n) n + kt (d - (d.n) n), and
+    S_y = sum f_y l_y / e; likewise along x.  Random disks' contacts (branch along the normal), kt = kn / 2."""
+    from granscalp.yade_scripts import kinematics
+
+    rng = np.random.default_rng(5)
+    angle = rng.uniform(0, 2 * np.pi, 500)
+    length = rng.uniform(0.05, 0.15, 500)
+    kn = rng.uniform(1e7, 2e8, 500)
+    kt = 0.5 * kn
+    n = np.c_[np.cos(angle), np.sin(angle)]
+    branch = length[:, None] * n
+    sx, sy = kinematics.network_moduli(kn, kt, branch[:, 0], branch[:, 1], n[:, 0], n[:, 1])
+    e = 1e-6
+    for axis, s in ((0, sx), (1, sy)):
+        d = np.zeros_like(branch)
+        d[:, axis] = e * branch[:, axis]
+        normal = np.sum(d * n, axis=1)
+        force = kn[:, None] * normal[:, None] * n + kt[:, None] * (d - normal[:, None] * n)
+        assert s == pytest.approx(np.sum(force[:, axis] * branch[:, axis]) / e, rel=1e-12)
+    # The tangential springs count: without them the moduli are lower (by a sixth for an isotropic fabric).
+    assert sy > kinematics.network_moduli(kn, 0.0, branch[:, 0], branch[:, 1], n[:, 0], n[:, 1])[1] * 1.1
+
+
+def test_the_absorbing_walls_force_law():
+    """yade_scripts/absorber.py on the cases that fix its signs: a driven wall at the drive's velocity and position
+    is not pushed; slower than the drive, or behind it, it is pushed inward, faster or ahead, outward; a lateral wall's
+    dashpot force less its running mean is what is added to the confinement; the running mean steps by alpha."""
+    from granscalp.yade_scripts import absorber
+
+    assert absorber.driven_force(50.0, 10.0, 0.2, 0.2, 0.0) == 0.0
+    assert absorber.driven_force(50.0, 10.0, 0.2, 0.1, 0.0) == pytest.approx(5.0)
+    assert absorber.driven_force(50.0, 10.0, 0.2, 0.1, 0.5) == pytest.approx(10.0)
+    assert absorber.driven_force(50.0, 10.0, 0.2, 0.3, -0.5) == pytest.approx(-10.0)
+    assert absorber.lateral_force(2000.0, 30.0, 10.0) == 2020.0
+    assert absorber.running_mean(10.0, 20.0, 0.25) == 12.5
+    assert absorber.stability(1.0e5, 1.0e-5, 2.0) == pytest.approx(0.5)

@@ -94,3 +94,26 @@ def test_preparation_key_ignores_shear_parameters_only():
     ]:
         changed = {**base, section: {**base[section], name: value}}
         assert scene.preparation_key(changed, "0" * 64) != key, f"{section}.{name} changes the preparation"
+
+
+@pytest.mark.parametrize(
+    ("loading", "runner"),
+    [({}, False), ({"start": "affine"}, False), ({"start": "ramp"}, True), ({"absorber": 0.4}, True)],
+)
+def test_the_shear_drive_adds_its_runner_only_where_asked(loading, runner):
+    """The paper's walls and the affine start need nothing every step; a ramp or absorbing walls add one PyRunner
+    to the shear (before the controller), and the effects list names them."""
+    described = scene.assemble(params_for({}, loading=loading), mean_radius=0.05)
+    assert bool(described["shear_engines"]) == runner
+    if runner:
+        (spec,) = described["shear_engines"]
+        assert (spec["class"], spec["args"]["iterPeriod"], spec["args"]["command"]) == (
+            "PyRunner",
+            1,
+            "SCENE.drive.step()",
+        )
+        assert any(line.startswith("shear: PyRunner") for line in scene.describe(described))
+    assert ("absorbing_walls" in described["effects"]) == ("absorber" in loading)
+    assert [e["class"] for e in described["engines"]] == [
+        e["class"] for e in scene.assemble(params_for({}), 0.05)["engines"]
+    ]

@@ -44,9 +44,10 @@ DRIFT_DRAWS = 1000
 
 
 def test_the_drift_flag_fires_on_a_trend_and_at_its_nominal_rate_on_a_stationary_series():
-    """On stationary AR(1) series (tau = 19 rows): given the true tau, the slope's z-score is a unit normal and
-    the flag fires at 5 %; with tau estimated from the residuals (Sokal's window, biased low), a little more
-    often.  A threshold at the 10 % level (z = 1.645) fails both checks."""
+    """On stationary AR(1) series (tau = 19 rows): given the true tau, the row-wise slope's z-score is a unit normal
+    and the flag fires at 5 %; the batch-means test (the reported one: five batches of 600 rows, far longer than
+    tau) fires at 5 % too, its score Student's t with 3 degrees of freedom (median |t| 0.765).  A threshold at
+    the 10 % level (z = 1.645, t = 2.353) fails the rate checks."""
     rng = np.random.default_rng(5)
     x = np.linspace(0.15, 0.30, 3000)
     phi = 0.9
@@ -56,7 +57,7 @@ def test_the_drift_flag_fires_on_a_trend_and_at_its_nominal_rate_on_a_stationary
         known = uncertainty.drift(x, y, tau=(1 + phi) / (1 - phi))
         estimated = uncertainty.drift(x, y)
         assert known["drifting"] == (abs(known["slope"]) > 1.96 * known["slope_sem"])
-        assert estimated["drifting"] == (abs(estimated["slope"]) > 1.96 * estimated["slope_sem"])
+        assert estimated["drifting"] == (abs(estimated["slope"]) > stats.t.ppf(0.975, 3) * estimated["slope_sem"])
         z_true.append(known["slope"] / known["slope_sem"])
         z_estimated.append(estimated["slope"] / estimated["slope_sem"])
     z_true, z_estimated = np.array(z_true), np.array(z_estimated)
@@ -65,10 +66,12 @@ def test_the_drift_flag_fires_on_a_trend_and_at_its_nominal_rate_on_a_stationary
     low, high = stats.binom.ppf([0.0005, 0.9995], DRIFT_DRAWS, 0.05) / DRIFT_DRAWS
     assert low <= np.mean(np.abs(z_true) > 1.96) <= high, np.mean(np.abs(z_true) > 1.96)
     assert np.std(z_true) == pytest.approx(1.0, abs=0.075)
-    # Estimated tau: rate 0.065 here (0.068 +- 0.002 over 12000 draws of three seeds), z spread 1.067 (1.05-1.08).
-    rate = float(np.mean(np.abs(z_estimated) > 1.96))
-    assert 0.035 <= rate <= 0.09, rate
-    assert 0.95 <= np.std(z_estimated) <= 1.12, np.std(z_estimated)
+    # Batch means: the same binomial band around 0.05; the median |t| of 1000 draws to +-0.06 (its sd ~0.03).
+    assert uncertainty.drift_threshold() == pytest.approx(stats.t.ppf(0.975, 3), rel=1e-12)
+    rate = float(np.mean(np.abs(z_estimated) > uncertainty.drift_threshold()))
+    print(f"batch-means drift test: false-alarm rate {rate:.3f}, median |t| {np.median(np.abs(z_estimated)):.3f}")
+    assert low <= rate <= high, rate
+    assert np.median(np.abs(z_estimated)) == pytest.approx(stats.t.ppf(0.75, 3), abs=0.06)
     trend = ar1(rng, x.size, 0.9) * 0.01 - 0.3 * (x - x[0])  # q/p falling by 0.045 over the window
     out = uncertainty.drift(x, 0.28 + trend)
     assert out["drifting"]
@@ -120,3 +123,24 @@ def test_granscalp_status_flags_a_drifting_run(tmp_path):
     assert {name: rows[name]["status"] for name in names} == {"steady": "completed", "drifting": "completed"}
     assert {name: rows[name]["flags"] for name in names} == {"steady": "", "drifting": "drifting"}
     assert {name: rows[name]["axial_strain"] for name in names} == {"steady": 0.25, "drifting": 0.25}
+
+
+def test_the_sweep_says_what_a_drifting_run_means():
+    """summary.drift_note: one line naming the completed runs whose q/p drifts and what to do; nothing when none
+    does (a failed run's missing flag is no drift)."""
+    import pandas as pd
+
+    from granscalp import summary
+
+    frame = pd.DataFrame(
+        {
+            "run_id": ["a", "b", "c"],
+            "status": ["completed", "completed", "failed"],
+            "qp_drifting": [True, False, None],
+        }
+    )
+    note = summary.drift_note(frame)
+    assert note.startswith("note: 1 of 2 runs drift over the steady window")
+    assert note.endswith("(a)")
+    assert "steady_state_start" in note
+    assert summary.drift_note(frame.assign(qp_drifting=False)) is None

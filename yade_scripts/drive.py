@@ -9,25 +9,21 @@ sample's size).  This part offers, for the shear only:
 - ``start: affine``: full speed at once, with every grain given the affine velocity of the axial drive
   (v_y = -rate (y - y_mid)), so that no velocity jump meets the grains;
 - ``absorber``: a Lysmer-Kuhlemeyer dashpot C = factor x Z x wall length x thickness (Z = rho c, the sample's
-  impedance) on each wall's *fluctuation* only.  A driven wall is freed along its axis and pushed by its load's
-  running mean F_mean plus a dashpot C (v_drive - v) toward the drive's velocity, so that it moves at
-  v_drive + (F - F_mean) / C once its (small) inertia has followed; a lateral wall's force is corrected by
-  -C (v - v_mean), its outward velocity's deviation from its running mean, less that correction's own running
-  mean (so that a drifting velocity does not bias the confining pressure).  The mean load on the walls is the
-  paper's, and no force acts on the grains but through the walls.
+  impedance) at each wall, on its *fluctuation* only (``absorber``: the force law).  A driven wall is freed along
+  its axis and tied to the drive by a dashpot C toward the drive's velocity and a spring C / tau toward its
+  position (tau = ``absorber_memory`` periods): the wave meets the impedance C, the mean rate is the drive's.  A
+  lateral wall's force p H t is corrected by -C (v - v_mean), its outward velocity's deviation from its running
+  mean, less that correction's own running mean (so that a drifting velocity does not bias the confining
+  pressure).  The mean load on the walls is the paper's, and no force acts on the grains but through the walls.
+  The walls' mass (one layer of grains) makes the dashpots explicit forces, stable for C dt / m_wall < 2 (~0.1
+  here; checked at the first step), and is small against C at the wave's frequencies (m_wall w / C ~ pi d / H).
 
-  A driven wall cannot simply be *moved* at v_drive + (F - F_mean) / C: the contacts' own dashpots answer a
-  wall's velocity within the step, and with C of the order of their sum over the wall's contacts that loop is
-  unstable at once (measured: the wall's load alternated in sign and doubled every two steps).  Through the
-  wall's mass (one layer of grains) the correction is an explicit force, stable for C dt / m_wall < 2 (~0.1 here),
-  and the mass is small against C at the wave's frequencies (m_wall w / C ~ pi d / H).
-
-The wave speed is the affine estimate from the contacts at the start of the shear: c_y^2 = sum kn (l_y n_y)^2 /
-sum m (over grain contacts: kn the contact stiffness, l the branch vector, n the normal; m the grains' masses),
-the P-wave modulus of the contact network over its density; c_x likewise.  Z_y = rho c_y, so the top and bottom
-walls' dashpot is C_y = sqrt(S_y M) / H (S_y = sum kn (l_y n_y)^2, M the grains' mass, H the box height) and
-the lateral walls' C_x = sqrt(S_x M) / W.  The estimate and the measured period (``granscalp.reduce``) stand side
-by side in the results.
+The wave speed is the affine estimate from the contacts at the start of the shear (``kinematics.network_moduli``):
+c_y^2 = sum l_y^2 (kn n_y^2 + kt n_x^2) / sum m (over grain contacts: kn, kt the contact stiffnesses, l the branch
+vector, n the normal; m the grains' masses), the P-wave modulus of the contact network over its density; c_x
+likewise.  Z_y = rho c_y, so the top and bottom walls' dashpot is C_y = sqrt(S_y M) / H (S_y the numerator above,
+M the grains' mass, H the box height) and the lateral walls' C_x = sqrt(S_x M) / W.  The estimate and the
+measured period (``granscalp.reduce``) stand side by side in the results.
 
 The ramp and the dashpots act every step, from a PyRunner of their own (``SCENE.drive.step()``) placed before
 the controller; the default scene has none (nothing added to what the paper's walls need).
@@ -35,6 +31,7 @@ the controller; the default scene has none (nothing added to what the paper's wa
 
 import math
 
+import absorber
 import assembly
 import kinematics
 import yade
@@ -92,9 +89,13 @@ class WallDrive:
         x0, x1, y0, y1 = self.boundary.box()
         if self.factor is not None:
             load = self.pressure * self.thickness * (x1 - x0)  # the compacted packing's, at rest
-            st.mean_load = [load, load]  # compression positive
             st.mean_lateral_velocity = [0.0, 0.0]
             st.mean_lateral_dashpot = [0.0, 0.0]
+            # Freed, the driven walls must carry their load from the first step, inward; the springs toward the
+            # drive's positions start stretched by it (their stiffness is set with the dashpots, at the first step).
+            st.start_load = load
+            self.boundary.set_wall_force(WALL_BOTTOM, (0.0, load))
+            self.boundary.set_wall_force(WALL_TOP, (0.0, -load))
         if self.kind == "affine":
             y_mid = 0.5 * (y0 + y1)
             for b in O.bodies:
@@ -130,6 +131,16 @@ class WallDrive:
         if self.factor is not None:
             f = float(self.factor)
             st.dashpots = [f * math.sqrt(sx * mass) / (x1 - x0), f * math.sqrt(sy * mass) / (y1 - y0)]
+            spring = st.dashpots[1] / st.memory_time
+            lag = st.start_load / spring  # the drive's positions ahead of the walls by the start load's stretch
+            st.wall_targets = [float(y0) + lag, float(y1) - lag]
+            wall_mass = min(float(O.bodies[w].state.mass) for w in (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP))
+            worst = absorber.stability(max(st.dashpots), float(O.dt), wall_mass)
+            if worst > 1.0:
+                raise RuntimeError(
+                    "drive: loading.absorber %g makes the walls' explicit dashpots C dt / m = %.2f, above 1 "
+                    "(unstable at 2); lower loading.absorber" % (f, worst)
+                )
 
     # ----------------------------------------------------------------- every step
     def ramp(self):
@@ -154,33 +165,36 @@ class WallDrive:
         if not st.wave_period_estimate:
             self.estimate()
         speed = 0.5 * st.drive_velocity * self.ramp()
+        st.drive_travel += speed * float(O.dt)
         if self.factor is None:
             self.set_driven(speed, 0.0, 0.0)
             return
-        forces = self.boundary.step_wall_forces()  # YADE's contact forces of this step, kept for the controller
-        alpha = min(1.0, float(O.dt) / st.memory_time)
+        # YADE's contact forces of this step, read before the applied forces change and kept for the controller.
+        self.boundary.step_wall_forces()
+        dt = float(O.dt)
+        alpha = min(1.0, dt / st.memory_time)
         cx, cy = st.dashpots
-        load = (-forces[WALL_BOTTOM], forces[WALL_TOP])
-        mean = st.mean_load
-        mean[0] += alpha * (load[0] - mean[0])
-        mean[1] += alpha * (load[1] - mean[1])
+        spring = cy / st.memory_time
         bodies = O.bodies
-        v_bottom, v_top = float(bodies[WALL_BOTTOM].state.vel[1]), float(bodies[WALL_TOP].state.vel[1])
-        self.boundary.set_wall_force(WALL_BOTTOM, (0.0, mean[0] + cy * (speed - v_bottom)))
-        self.boundary.set_wall_force(WALL_TOP, (0.0, -mean[1] + cy * (-speed - v_top)))
+        x0, x1, y0, y1 = self.boundary.box()
+        targets = st.wall_targets
+        targets[0] += speed * dt  # the drive's positions after this step (the walls' positions are after it too)
+        targets[1] -= speed * dt
+        # Inward along each driven wall's normal: the bottom's is +y, the top's -y.
+        inward = (float(bodies[WALL_BOTTOM].state.vel[1]), -float(bodies[WALL_TOP].state.vel[1]))
+        lags = (targets[0] - y0, y1 - targets[1])
+        push = [absorber.driven_force(cy, spring, speed, inward[k], lags[k]) for k in (0, 1)]
+        self.boundary.set_wall_force(WALL_BOTTOM, (0.0, push[0]))
+        self.boundary.set_wall_force(WALL_TOP, (0.0, -push[1]))
         out = (-float(bodies[WALL_LEFT].state.vel[0]), float(bodies[WALL_RIGHT].state.vel[0]))
         vmean, fmean = st.mean_lateral_velocity, st.mean_lateral_dashpot
-        x0, x1, y0, y1 = self.boundary.box()
         fx = self.pressure * self.thickness * (y1 - y0)
         applied = []
         for k in (0, 1):
-            vmean[k] += alpha * (out[k] - vmean[k])
+            vmean[k] = absorber.running_mean(vmean[k], out[k], alpha)
             dashpot = cx * (out[k] - vmean[k])
-            # The dashpot's own running mean taken off: a drifting velocity (the sample dilating less and less)
-            # leaves v - v_mean at -tau dv/dt, whose force would bias the confining pressure (measured: -2.2 % of
-            # p at 1,000 disks); what is left averages to zero.
-            fmean[k] += alpha * (dashpot - fmean[k])
-            applied.append(fx + dashpot - fmean[k])
+            fmean[k] = absorber.running_mean(fmean[k], dashpot, alpha)
+            applied.append(absorber.lateral_force(fx, dashpot, fmean[k]))
         self.boundary.set_wall_force(WALL_LEFT, (applied[0], 0.0))
         self.boundary.set_wall_force(WALL_RIGHT, (-applied[1], 0.0))
 
@@ -202,11 +216,23 @@ class WallDrive:
             "ramp_time_s": st.ramp_time,
             "memory_time_s": st.memory_time,
             "dashpots": st.dashpots,
+            # The driven walls' positions against the drive's at the end (m, inward positive: behind the drive).
+            "wall_lag_m": self.lags(),
+            "drive_travel_m": st.drive_travel,
         }
+
+    def lags(self):
+        """The drive's positions less the driven walls' (m, inward: bottom, top), or None without absorber."""
+        st = self.state
+        if self.factor is None or not st.wall_targets:
+            return None
+        x0, x1, y0, y1 = self.boundary.box()
+        return [st.wall_targets[0] - y0, y1 - st.wall_targets[1]]
 
 
 def network_moduli():
-    """``kinematics.network_moduli`` of the grain contacts now (each contact's own kn), and the grains' mass M (kg)."""
+    """``kinematics.network_moduli`` of the grain contacts now (each contact's own kn and kt), and the grains' mass M
+    (kg)."""
     rows = []
     bodies = O.bodies
     for i in O.interactions:
@@ -214,10 +240,10 @@ def network_moduli():
             continue
         n = i.geom.normal
         branch = bodies[i.id2].state.pos - bodies[i.id1].state.pos
-        rows.append((float(i.phys.kn), float(branch[0]), float(branch[1]), float(n[0]), float(n[1])))
+        rows.append((float(i.phys.kn), float(i.phys.ks), float(branch[0]), float(branch[1]), float(n[0]), float(n[1])))
     mass = sum(float(b.state.mass) for b in bodies if b.id >= 4)
     if not rows:
         return 0.0, 0.0, mass
-    kn, lx, ly, nx, ny = zip(*rows)
-    sx, sy = kinematics.network_moduli(kn, lx, ly, nx, ny)
+    kn, kt, lx, ly, nx, ny = zip(*rows)
+    sx, sy = kinematics.network_moduli(kn, kt, lx, ly, nx, ny)
     return sx, sy, mass

@@ -52,13 +52,17 @@ def uses_6d_law(effects):
     return effects["rolling_resistance"] is not None or effects["cohesion"] is not None
 
 
-def network_moduli(kn, branch_x, branch_y, nx, ny):
-    """S_x = sum kn (l_x n_x)^2 and S_y = sum kn (l_y n_y)^2 (N m) over grain contacts of stiffness ``kn`` (N/m,
-    a number or one per contact), branch vectors l (m) and unit normals n: the affine P-wave moduli along x and
-    y times the sample's volume (C_xxxx V = sum kn |l|^2 n_x^4 for disks, whose branch is along the normal)."""
-    kn = np.asarray(kn, dtype=float)
-    sx = float(np.sum(kn * (np.asarray(branch_x, dtype=float) * np.asarray(nx, dtype=float)) ** 2))
-    sy = float(np.sum(kn * (np.asarray(branch_y, dtype=float) * np.asarray(ny, dtype=float)) ** 2))
+def network_moduli(kn, kt, branch_x, branch_y, nx, ny):
+    """S_x = sum l_x^2 (kn n_x^2 + kt n_y^2) and S_y = sum l_y^2 (kn n_y^2 + kt n_x^2) (N m) over grain contacts of
+    normal and tangential stiffness ``kn``, ``kt`` (N/m, numbers or one per contact), branch vectors l (m) and unit
+    normals n: the affine P-wave moduli along x and y times the sample's volume.  An affine strain e along y moves
+    a contact's ends apart by e l_y e_y: e l_y n_y along the normal, e l_y n_x across it, so its force's y
+    component times l_y is e l_y^2 (kn n_y^2 + kt n_x^2)."""
+    kn, kt = np.asarray(kn, dtype=float), np.asarray(kt, dtype=float)
+    lx, ly = np.asarray(branch_x, dtype=float), np.asarray(branch_y, dtype=float)
+    nx, ny = np.asarray(nx, dtype=float), np.asarray(ny, dtype=float)
+    sx = float(np.sum(lx**2 * (kn * nx**2 + kt * ny**2)))
+    sy = float(np.sum(ly**2 * (kn * ny**2 + kt * nx**2)))
     return sx, sy
 
 

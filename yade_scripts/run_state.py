@@ -82,12 +82,16 @@ class DriveState:
         The time constant (s) of the running means the dashpots act against.
     dashpots : list of float
         The dashpot coefficients C_x (lateral walls) and C_y (driven walls), N s/m; empty without absorber.
-    mean_load : list of float
-        The running means of the bottom and top walls' loads (N, compression positive).
+    start_load : float
+        The driven walls' load at the start of the shear (N, p W t), the springs' initial stretch.
     mean_lateral_velocity : list of float
         The running means of the left and right walls' outward velocities (m/s).
     mean_lateral_dashpot : list of float
         The running means of the left and right walls' dashpot forces (N), taken off the force applied.
+    wall_targets : list of float
+        The drive's positions of the bottom and top walls (m) that the absorbing walls' springs pull toward.
+    drive_travel : float
+        How far the drive has moved each driven wall (m).
     drive_steps : int
         Steps the drive acted in (every step of the shear where it acts at all).
     """
@@ -100,9 +104,11 @@ class DriveState:
     ramp_time: float = 0.0
     memory_time: float = 0.0
     dashpots: list = field(default_factory=list)
-    mean_load: list = field(default_factory=list)
+    start_load: float = 0.0
     mean_lateral_velocity: list = field(default_factory=list)
     mean_lateral_dashpot: list = field(default_factory=list)
+    wall_targets: list = field(default_factory=list)
+    drive_travel: float = 0.0
     drive_steps: int = 0
 
 
