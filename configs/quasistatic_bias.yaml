@@ -2,8 +2,8 @@
 # seed by seed on the same packing (the two boundaries of a seed share it: the start and the absorber are
 # shear-only): s = 0.5, b = 1, the demo's settings otherwise, to 15 % strain, window from 8 %.
 #   granscalp sweep configs/quasistatic_bias.yaml                     # 1,000 disks, 10 seeds: ~40 min on 2 cores
-#   granscalp sweep configs/quasistatic_bias.yaml --set sample.n_particles=4000 --set sweep.replicates=4 \
-#       --out runs/quasistatic_bias_4000                               # ~2 h on 2 cores; resumable
+#   granscalp sweep configs/quasistatic_bias.yaml --set sample.n_particles=4000 \
+#       --out runs/quasistatic_bias_4000                               # 4,000 disks: ~3.5 h on 2 cores; resumable
 #   python -m benchmarks.quasistatic runs/quasistatic_bias
 campaign:
   name: quasistatic_bias
