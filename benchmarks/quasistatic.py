@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from granscalp.yade_scripts import steady
 
-from granscalp import points, reduce, store
+from granscalp import campaign, points, reduce, store
 
 COLUMNS = [
     "n",
@@ -58,11 +58,7 @@ def run_row(run_dir: Path) -> dict:
     result = run_dir / "result.h5"
     reduced = store.read_table(result, "reduced")
     dense = store.read_table(result, "series")
-    snapshots = store.read_snapshots(run_dir)
-    compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
-    thickness = params["sample"]["thickness"]
-    kt = params["kn"] * params["material"]["stiffness_ratio"]
-    period = reduce.wave_period_estimate(compacted[-1], params["kn"], kt, params["sample"]["density"], thickness)
+    period = campaign.wave_period_estimate(store.read_snapshots(run_dir), params)
     out = reduce.steady_state(reduced, dense, params["loading"]["steady_state_start"], period)
     drive = info.get("drive") or {}
     pressure = params["loading"]["confining_pressure"]

@@ -166,6 +166,17 @@ def finalize_unstable(run_dir: Path, spec: RunSpec, wall_time_s: float) -> dict:
     return diagnostic
 
 
+def wave_period_estimate(snapshots: list[dict], params: dict) -> float:
+    """The affine fundamental period (s, ``reduce.wave_period_estimate``) of a run's compacted packing: its last
+    compaction snapshot (or its first snapshot), at the configured kn and kt = stiffness_ratio kn."""
+    compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
+    kn = normal_stiffness(params)
+    kt = kn * params["material"]["stiffness_ratio"]
+    return reduce.wave_period_estimate(
+        compacted[-1], kn, kt, params["sample"]["density"], params["sample"]["thickness"]
+    )
+
+
 def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s: float) -> dict:
     """Parse the engine's exports, reduce them and write ``result.h5``; return the run summary."""
     snapshots = store.read_snapshots(run_dir)
@@ -177,10 +188,7 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     analysis = campaign_section(run_dir.parent, "analysis", Analysis)
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     dense = reduce.series(tables["history"], thickness)
-    compacted = [s for s in snapshots if s["stage"] == "compaction"] or snapshots[:1]
-    kn = normal_stiffness(spec.params)
-    kt = kn * spec.params["material"]["stiffness_ratio"]
-    period = reduce.wave_period_estimate(compacted[-1], kn, kt, spec.params["sample"]["density"], thickness)
+    period = wave_period_estimate(snapshots, spec.params)
     summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"], period)
     curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)

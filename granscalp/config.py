@@ -325,7 +325,10 @@ class Loading:
         "thickness); null: none (the paper's walls); above 2 the explicit dashpots near their stability limit",
     )
     absorber_memory: float = _f(
-        2.0, POSITIVE, "the time constant of the walls' running means the absorber acts against, in fundamental periods"
+        2.0,
+        POSITIVE,
+        "tau, in estimated fundamental periods: the lateral walls' running means and the driven walls' springs "
+        "(stiffness C / tau)",
     )
 
 

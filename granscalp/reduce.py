@@ -322,9 +322,10 @@ def steady_state(
         gap = (before["syy"] - before["wall_syy"]) / before["wall_syy"]
         out["start_gap_rms"] = float(np.sqrt(np.mean(gap**2)))
     estimate = None
-    span = float(window["time"].iloc[-1] - window["time"].iloc[0]) if len(window) > 1 and "time" in window else 0.0
-    if period_estimate_s is not None and np.isfinite(period_estimate_s) and span > 0:
-        estimate = float(period_estimate_s * (window["step"].iloc[-1] - window["step"].iloc[0]) / span)
-        out["wave_period_estimate_steps"] = estimate
+    if period_estimate_s is not None and np.isfinite(period_estimate_s) and len(window) > 1:
+        span = float(window["time"].iloc[-1] - window["time"].iloc[0])
+        if span > 0:
+            estimate = float(period_estimate_s * (window["step"].iloc[-1] - window["step"].iloc[0]) / span)
+            out["wave_period_estimate_steps"] = estimate
     out.update(standing_wave(window, estimate))
     return out
