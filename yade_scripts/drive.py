@@ -102,7 +102,7 @@ class WallDrive:
                 if b.id >= 4:
                     b.state.vel = Vector3(0.0, -strain_rate * (b.state.pos[1] - y_mid), 0.0)
         if self.kind == "ramp":
-            self.set_driven(0.0, 0.0, 0.0)
+            self.set_driven(0.0)
         if self.factor is not None:
             for wid in (WALL_BOTTOM, WALL_TOP):
                 O.bodies[wid].state.blockedDOFs = "xzXYZ"  # free along y: the dashpot's force moves it
@@ -151,11 +151,11 @@ class WallDrive:
             return 1.0
         return 0.5 * (1.0 - math.cos(math.pi * t / st.ramp_time))
 
-    def set_driven(self, speed, out_bottom, out_top):
-        """The driven walls' velocities: each at ``speed`` (m/s) inward, less its outward correction (m/s)."""
+    def set_driven(self, speed):
+        """The driven walls' velocities (the paper's kinematic walls): each at ``speed`` (m/s) inward."""
         bodies = O.bodies
-        bodies[WALL_BOTTOM].state.vel = Vector3(0.0, speed - out_bottom, 0.0)
-        bodies[WALL_TOP].state.vel = Vector3(0.0, -speed + out_top, 0.0)
+        bodies[WALL_BOTTOM].state.vel = Vector3(0.0, speed, 0.0)
+        bodies[WALL_TOP].state.vel = Vector3(0.0, -speed, 0.0)
 
     def step(self):
         """One step's drive: the ramp, and the dashpots on the walls' fluctuations (read from the step just done):
@@ -165,13 +165,13 @@ class WallDrive:
         if not st.wave_period_estimate:
             self.estimate()
         speed = 0.5 * st.drive_velocity * self.ramp()
-        st.drive_travel += speed * float(O.dt)
+        dt = float(O.dt)
+        st.drive_travel += speed * dt
         if self.factor is None:
-            self.set_driven(speed, 0.0, 0.0)
+            self.set_driven(speed)
             return
         # YADE's contact forces of this step, read before the applied forces change and kept for the controller.
         self.boundary.step_wall_forces()
-        dt = float(O.dt)
         alpha = min(1.0, dt / st.memory_time)
         cx, cy = st.dashpots
         spring = cy / st.memory_time
