@@ -1,13 +1,13 @@
 """``quasistatic``: the standing wave and the steady state against the shear's start and the walls (issue 22).
 
-Reads a campaign of ``configs/quasistatic.yaml``'s kind (runs that differ in size, ``loading.start`` and
-``loading.absorber``) and tabulates, per run, from its stored series and snapshots (``granscalp.reduce``, so runs
-made before a column existed get it too): the wave (``wave_amplitude``, ``start_gap_rms``, ``stress_gap_rms`` /
-``stress_gap_max``), the time-averaged gaps between contacts and walls, the lateral stress against p, the
-estimated and measured wave periods, and the steady state ((q/p)* with its 95 % interval, peak, phi, z, a_c,
-a_ln).  Usage::
+Reads campaigns of ``configs/quasistatic.yaml``'s kind (runs that differ in size, ``loading.boundary``,
+``loading.start`` and ``loading.absorber``) and tabulates, per run, from its stored series and snapshots
+(``granscalp.reduce``, so runs made before a column existed get it too): the wave (``wave_amplitude``,
+``start_gap_rms``, ``stress_gap_rms`` / ``stress_gap_max``), the time-averaged gaps between contacts and walls,
+the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
+95 % interval, peak, phi, z, a_c, a_ln).  Usage::
 
-    python -m benchmarks.quasistatic runs/quasistatic [--csv out.csv]
+    python -m benchmarks.quasistatic runs/quasistatic [more campaigns ...] [--csv out.csv]
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from granscalp import campaign, points, reduce, store
 COLUMNS = [
     "n",
     "seed",
+    "boundary",
     "start",
     "absorber",
     "memory",
@@ -65,6 +66,7 @@ def run_row(run_dir: Path) -> dict:
     return {
         "n": len(params["diameters"]),
         "seed": params["sample"]["seed"],
+        "boundary": params["loading"].get("boundary", "walls"),
         "start": params["loading"]["start"],
         "absorber": params["loading"]["absorber"],
         "memory": params["loading"]["absorber_memory"],
@@ -78,20 +80,25 @@ def run_row(run_dir: Path) -> dict:
     }
 
 
-def table(folder: Path) -> pd.DataFrame:
-    """Every completed run of campaign ``folder``, by size, start and absorber."""
-    rows = [run_row(p.parent) for p in sorted(Path(folder).glob("*/result.h5"))]
+def table(*folders: Path) -> pd.DataFrame:
+    """Every completed run of the campaigns ``folders``, by size, boundary, start and absorber."""
+    rows = [run_row(p.parent) for folder in folders for p in sorted(Path(folder).glob("*/result.h5"))]
     frame = pd.DataFrame(rows, columns=COLUMNS)
-    return frame.sort_values(["n", "start", "absorber", "memory", "seed"], na_position="first").reset_index(drop=True)
+    order = ["n", "boundary", "start", "absorber", "memory", "seed"]
+    return frame.sort_values(order, ascending=[True, False, True, True, True, True], na_position="first").reset_index(
+        drop=True
+    )
 
 
 def differences(frame: pd.DataFrame, column: str = "qp_star") -> pd.DataFrame:
-    """Each boundary's ``column`` against the paper's walls (impulsive start, no absorber), seed by seed on the
-    same packing: per size and boundary, the mean difference, its seed-to-seed sd and the 95 % interval
-    t_{0.975, n-1} sd / sqrt(n) (``points.t95``)."""
+    """Each boundary's ``column`` against the paper's walls (impulsive start, no absorber), seed by seed: per size
+    and boundary, the mean difference, its seed-to-seed sd and the 95 % interval t_{0.975, n-1} sd / sqrt(n)
+    (``points.t95``).  Walls of a seed share its packing (the start and the absorber are shear-only); a periodic
+    cell's seed has the same disks, compacted in the cell."""
     rows = []
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
+    key = key.where(frame["boundary"] == "walls", frame["boundary"])
     frame = frame.assign(boundary=key)
     for n, group in frame.groupby("n"):
         paper = group[group["boundary"] == "impulsive/none"].set_index("seed")[column]
@@ -116,10 +123,10 @@ def differences(frame: pd.DataFrame, column: str = "qp_star") -> pd.DataFrame:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", type=Path)
+    parser.add_argument("folders", type=Path, nargs="+", help="campaign folders (runs paired by size and seed)")
     parser.add_argument("--csv", type=Path, default=None)
     args = parser.parse_args(argv)
-    frame = table(args.folder)
+    frame = table(*args.folders)
     if args.csv:
         frame.to_csv(args.csv, index=False)
     with pd.option_context("display.width", 250, "display.max_columns", None):

@@ -330,6 +330,12 @@ class Loading:
         "tau, in estimated fundamental periods: the lateral walls' running means and the driven walls' springs "
         "(stiffness C / tau)",
     )
+    boundary: str = _f(
+        "walls",
+        Choice(("walls", "periodic")),
+        "the paper's four frictionless walls, or a periodic cell (no walls: the cell's velocity gradient imposes "
+        "the axial strain rate and holds the lateral stress at p; the start is affine)",
+    )
 
 
 @dataclass(frozen=True)
@@ -712,6 +718,24 @@ def _effect_rows(cfg: Config) -> list[dict]:
     return rows or [base]
 
 
+def _check_periodic(cfg: Config, grid: dict) -> None:
+    """What a periodic cell cannot have: walls' starts, dashpots and friction, gravity, a deposition."""
+    refused = (
+        ("loading.start", "impulsive", "the cell's velocity gradient moves every grain affinely from the first step"),
+        ("loading.absorber", None, "there are no walls to absorb"),
+        ("compaction.deposition_steps", 0, "a deposition settles grains between fixed walls"),
+        ("effects.gravity", None, "a periodic cell has no floor"),
+        ("effects.wall_friction", 0.0, "there are no walls"),
+    )
+    for key, allowed, why in refused:
+        section, name = key.split(".")
+        values = grid.get(key, [getattr(getattr(cfg, section), name)])
+        wrong = [v for v in values if v != allowed]
+        if wrong:
+            expected = "null" if allowed is None else repr(allowed)
+            raise ConfigError(f"{key}: expected {expected} with loading.boundary: periodic ({why}), got {wrong[0]!r}")
+
+
 def _check_consistency(cfg: Config) -> None:
     loading = cfg.loading
     strains = [loading.axial_strain]
@@ -724,6 +748,8 @@ def _check_consistency(cfg: Config) -> None:
             f"loading.steady_state_start: expected a value below loading.axial_strain ({min(strains):g}), "
             f"got {max(starts):g}"
         )
+    if "periodic" in grid.get("loading.boundary", [loading.boundary]):
+        _check_periodic(cfg, grid)
     frictions = {**cfg.sweep.grid, **cfg.sweep.zip}.get("compaction.friction", [cfg.compaction.friction])
     absorbers = grid.get("loading.absorber", [loading.absorber])
     for run in _effect_rows(cfg):

@@ -38,6 +38,7 @@ SCRIPT_FILES = (
     "sequence.py",
     "controller.py",
     "boundary.py",
+    "cell.py",
     "drive.py",
     "absorber.py",
     "recorder.py",

@@ -8,6 +8,12 @@ from __future__ import annotations
 
 from . import engine, grading
 from .errors import EngineError
+from .yade_scripts.kinematics import drive_stress_per_call
+
+#: The largest ``kinematics.drive_stress_per_call`` a periodic cell's servo is run at: measured at 150-300 disks,
+#: I = 1e-3, control every 10 steps, its bound 0.22 (kappa = 1e4) and 0.70 (1e5) held p (time-averaged within 0.1 %),
+#: 2.2 (1e6) did not (the lateral stress fell to 0.07 p within the shear's first 1,000 steps).
+PERIODIC_DRIVE_LIMIT = 1.0
 
 
 def refusal(params: dict, guards: dict) -> str | None:
@@ -26,6 +32,17 @@ def refusal(params: dict, guards: dict) -> str | None:
             f"the walls cannot hold the confining stress and the contact stress is no longer the boundary "
             f"stress; at most {guards['max_inertial_number']:g} (guards.max_inertial_number)"
         )
+    if params["loading"]["boundary"] == "periodic":
+        eng = params["engine"]
+        factor = eng["fixed_timestep"] or eng["timestep_cap"]
+        load = drive_stress_per_call(level, inertial, eng["control_period"], factor)
+        if load > PERIODIC_DRIVE_LIMIT:
+            return (
+                f"loading.boundary: periodic at stiffness_level {level:g}, inertial_number {inertial:g} and "
+                f"control_period {eng['control_period']}: the axial drive moves the cell's stress by up to "
+                f"{load:.2g} p between two calls of its servo, which cannot then hold p (at most "
+                f"{PERIODIC_DRIVE_LIMIT:g}); lower one of them, or use walls"
+            )
     sample = params["sample"]
     curve = grading.curve_for(sample)
     if reason := grading.problem(sample, curve):

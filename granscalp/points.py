@@ -90,6 +90,7 @@ def build(out: Path) -> pd.DataFrame:
             "a": sample["shape_a"],
             "b": sample["shape_b"],
             "curve": grading.curve_name(sample),
+            "boundary": run["params"]["loading"].get("boundary", "walls"),
             **swept,
         }
     done = runs[(runs["status"] == RunState.COMPLETED) & runs["run_id"].isin(keys)]

@@ -19,6 +19,9 @@ gravity                   GravityEngine
 energy_tracking           O.trackEnergy and energy columns in the history
 loading.start: ramp,      in the shear, a PyRunner every step before the
 loading.absorber          controller (the ramp, the walls' dashpots)
+loading.boundary:         a periodic cell (YADE's Cell, velocity gradient set
+periodic                  by the controller): no walls, so no ForceEngine, no
+                          wall functors (Bo1_Wall_Aabb, Ig2_Wall_Sphere_ScGeom)
 wall_friction             the walls' friction angle
 ========================  ====================================================
 
@@ -104,10 +107,19 @@ def materials(params: dict, mean_radius: float) -> dict:
     }
 
 
+def scene_materials(params: dict, mean_radius: float) -> dict:
+    """:func:`materials`, without the walls' in a periodic cell (it has none)."""
+    found = materials(params, mean_radius)
+    if params["loading"]["boundary"] == "periodic":
+        del found["walls"]
+    return found
+
+
 def engines(params: dict) -> list[dict]:
     """The engine list, functors included, as data."""
     effects, material = params["effects"], params["material"]
     kn = normal_stiffness(params)
+    walls = params["loading"]["boundary"] == "walls"  # else a periodic cell: no wall functors, no wall forces
     if uses_6d_law(effects):
         geoms = [_cls("Ig2_Sphere_Sphere_ScGeom6D"), _cls("Ig2_Wall_Sphere_ScGeom")]
         physics = [
@@ -120,9 +132,10 @@ def engines(params: dict) -> list[dict]:
                 always_use_moment_law=effects["rolling_resistance"] is not None,
             ),
             _cls("Law2_ScGeom_FrictPhys_CundallStrack"),
-        ]
+        ][: 2 if walls else 1]
+        geoms = geoms[: 2 if walls else 1]
     else:
-        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom"), _cls("Ig2_Wall_Sphere_ScGeom")]
+        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom"), _cls("Ig2_Wall_Sphere_ScGeom")][: 2 if walls else 1]
         physics = [
             _cls(
                 "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
@@ -137,7 +150,11 @@ def engines(params: dict) -> list[dict]:
     engine = params["engine"]
     listing = [
         _cls("ForceResetter"),
-        {"class": "InsertionSortCollider", "args": {}, "functors": [_cls("Bo1_Sphere_Aabb"), _cls("Bo1_Wall_Aabb")]},
+        {
+            "class": "InsertionSortCollider",
+            "args": {},
+            "functors": [_cls("Bo1_Sphere_Aabb"), _cls("Bo1_Wall_Aabb")][: 2 if walls else 1],
+        },
         {"class": "InteractionLoop", "args": {}, "geoms": geoms, "physics": physics, "laws": laws},
     ]
     if engine.get("fixed_timestep") is None:  # else a fixed step, set by the engine script, and no stepper
@@ -150,7 +167,9 @@ def engines(params: dict) -> list[dict]:
             )
         )
     # Confining forces on the four walls (left, right, bottom, top), updated by the controller.
-    listing += [_cls("ForceEngine", ids=[wall], force={"vector3": [0.0, 0.0, 0.0]}) for wall in range(4)]
+    listing += [
+        _cls("ForceEngine", ids=[wall], force={"vector3": [0.0, 0.0, 0.0]}) for wall in range(4 if walls else 0)
+    ]
     if effects["gravity"] is not None:
         # mask 4: the grains only (they carry bit 4, the walls do not: walls have no weight).
         listing.append(
@@ -193,9 +212,11 @@ def assemble(params: dict, mean_radius: float) -> dict:
         present.append(f"{loading['start']}_start")
     if loading["absorber"] is not None:
         present.append("absorbing_walls")
+    if loading["boundary"] == "periodic":
+        present.append("periodic_cell")
     return {
         "effects": present,
-        "materials": materials(params, mean_radius),
+        "materials": scene_materials(params, mean_radius),
         "engines": engines(params),
         "shear_engines": shear_engines(loading),
         "track_energy": effects["energy_tracking"],

@@ -3,8 +3,9 @@
 Contact table columns (one row per contact, SI units):
 
 =============  ==============================================================
-id1, id2       body ids (0-3 are the walls: left, right, bottom, top)
-x1, y1, x2, y2 centres (m); for a wall, the contact point stands for it
+id1, id2       body ids (0-3 are the walls: left, right, bottom, top; a periodic cell has none)
+x1, y1, x2, y2 centres (m); for a wall, the contact point stands for it; in a periodic cell body 1 is
+               in the cell and body 2 is the image it touches
 r1, r2         radii (m); 0 for a wall
 nx, ny         unit contact normal, from body 1 to body 2
 lx, ly         branch vector x2 - x1 (m)
@@ -71,14 +72,15 @@ def _meta(z, path: Path) -> dict:
     return meta
 
 
-def contacts_frame(raw: dict[str, np.ndarray]) -> pd.DataFrame:
-    """Contact table (see module doc) from the engine's named contact columns."""
+def contacts_frame(raw: dict[str, np.ndarray], first_grain: int = N_WALLS) -> pd.DataFrame:
+    """Contact table (see module doc) from the engine's named contact columns; bodies below ``first_grain`` are
+    walls (none in a periodic cell, whose grains start at 0)."""
     id1, id2 = raw["id1"], raw["id2"]
     x1 = np.column_stack([raw["x1"], raw["y1"]])
     x2 = np.column_stack([raw["x2"], raw["y2"]])
     normal = np.column_stack([raw["nx"], raw["ny"]])
     point = np.column_stack([raw["cx"], raw["cy"]])
-    wall1, wall2 = id1 < N_WALLS, id2 < N_WALLS
+    wall1, wall2 = id1 < first_grain, id2 < first_grain
     x1[wall1] = point[wall1]
     x2[wall2] = point[wall2]
     force = np.column_stack([raw["fnx"] + raw["ftx"], raw["fny"] + raw["fty"]])
@@ -112,7 +114,7 @@ def read_snapshot(path: Path) -> dict:
     path = Path(path)
     with np.load(path) as z:
         meta = _meta(z, path)
-        contacts = contacts_frame(_named(z, "contacts", ENGINE_CONTACT_COLUMNS, path))
+        contacts = contacts_frame(_named(z, "contacts", ENGINE_CONTACT_COLUMNS, path), meta.get("first_grain", N_WALLS))
         bodies = pd.DataFrame(_named(z, "bodies", tuple(BODY_COLUMNS), path), columns=BODY_COLUMNS)
         walls = _named(z, "walls", ENGINE_WALL_COLUMNS, path)
     if len(walls["position"]) != N_WALLS:
@@ -133,6 +135,7 @@ def read_snapshot(path: Path) -> dict:
         "strain": float(meta["strain"]),
         "stage": str(meta["stage"]),
         "stress_yade": [float(v) for v in meta["stress_yade"]],
+        "boundary": str(meta.get("boundary", "walls")),
     }
 
 

@@ -21,6 +21,7 @@ COLUMNS = [
     "a",
     "b",
     "curve",
+    "boundary",
     "n_particles",
     "seed",
     "status",
@@ -90,6 +91,7 @@ def _row(run_dir: Path, params: dict, swept: dict, stale: bool) -> dict:
         "a": sample["shape_a"],
         "b": sample["shape_b"],
         "curve": grading.curve_name(sample),
+        "boundary": params["loading"].get("boundary", "walls"),  # runs of before loading.boundary had walls
         "n_particles": sample["n_particles"],
         "seed": sample["seed"],
         "status": state.RunState.STALE if stale else state.effective_state(run_dir),

@@ -79,6 +79,21 @@ CASES = [
         ["loading.absorber", "null with effects.gravity", "1.0"],
         id="absorber_with_gravity",
     ),
+    pytest.param(
+        OK + "loading:\n  boundary: periodic\n  absorber: 0.4\n",
+        [],
+        ["loading.absorber", "null with loading.boundary: periodic", "no walls", "0.4"],
+        id="periodic_with_absorber",
+    ),
+    pytest.param(
+        OK + "loading:\n  boundary: periodic\n  start: ramp\n",
+        [],
+        ["loading.start", "'impulsive' with loading.boundary: periodic", "affinely", "'ramp'"],
+        id="periodic_with_ramp",
+    ),
+    pytest.param(
+        OK + "loading:\n  boundary: box\n", [], ["loading.boundary", "periodic", "'box'"], id="boundary_unknown"
+    ),
     pytest.param(OK + "engine:\n  build: quad\n", [], ["engine.build", "double", "'quad'"], id="unknown_build"),
     pytest.param(OK + "execution:\n  backend: pbs\n", [], ["execution.backend", "'pbs'"], id="unknown_backend_key"),
     pytest.param(OK + "slurm:\n  time: forever\n", [], ["slurm.time", "'forever'"], id="slurm_time"),

@@ -218,7 +218,9 @@ def _scene(dt=1e-6, extent=((0.0, 0.0), (1.0, 1.0)), kinetic=0.0, overlap=0.0, s
     utils = SimpleNamespace(
         aabbExtrema=lambda: extent, kineticEnergy=lambda: kinetic, maxOverlapRatio=lambda: 2.0 * overlap
     )
-    boundary = SimpleNamespace(box=lambda: (0.0, 1.0, 0.0, 1.0), wall_stress=lambda f: (sxx, 1.0e4))
+    boundary = SimpleNamespace(
+        box=lambda: (0.0, 1.0, 0.0, 1.0), wall_stress=lambda f: (sxx, 1.0e4), wall_ids=(0, 1, 2, 3), first_grain=4
+    )
     return omega, utils, boundary
 
 

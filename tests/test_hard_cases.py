@@ -94,6 +94,11 @@ def test_a_stable_fixed_step_passes_every_guard(tmp_path):
         pytest.param({"material": {"stiffness_level": 100.0}}, "mean overlap ~1 % of d", id="soft"),
         pytest.param({"loading": {"inertial_number": 0.1}}, "quasi-static", id="fast"),
         pytest.param({"sample": {"n_particles": 30}}, "representative volume", id="tiny"),
+        pytest.param(
+            {"loading": {"boundary": "periodic"}, "material": {"stiffness_level": 1.0e6}},
+            "between two calls of its servo",
+            id="periodic_too_stiff",
+        ),
     ],
 )
 def test_refusals_say_why(overrides, fragment):
@@ -161,28 +166,44 @@ def test_longdouble_agrees_with_double(tmp_path):
     assert builds == {"double": "PrecisionDouble", "longdouble": "PrecisionLongDouble"}
 
 
-def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path):
+@pytest.mark.parametrize("boundary", ["walls", "periodic"])
+def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path, boundary):
     """configs/hard_cases.yaml: every case completes with its invariants held, is refused with its
-    reason, or (the forced blow-up) is stopped by a guard; none ends with silent garbage."""
+    reason, or (the forced blow-up) is stopped by a guard; none ends with silent garbage.  In the periodic cell
+    too, where the very stiff case is refused (its servo could not hold p: ``guards.PERIODIC_DRIVE_LIMIT``)."""
     from .conftest import ROOT
 
     out = tmp_path / "hard"
-    result = invoke("sweep", str(ROOT / "configs" / "hard_cases.yaml"), "--out", str(out))
+    boundary_set = ["--set", f"loading.boundary={boundary}"]
+    result = invoke("sweep", str(ROOT / "configs" / "hard_cases.yaml"), "--out", str(out), *boundary_set)
     assert result.exit_code == 1, result.output  # refusals and the blow-up are not completions
     table = pd.read_csv(out / "summary.csv")
     assert len(table) == 11
     by_status = table.groupby("status")["run_id"].count().to_dict()
-    assert by_status == {"completed": 7, "refused": 3, "unstable": 1}, by_status
+    if boundary == "walls":
+        assert by_status == {"completed": 7, "refused": 3, "unstable": 1}, by_status
+    else:
+        # The very stiff case and the forced blow-up (dt 12x the cap: 12x the strain per servo call) are refused by
+        # the cell's servo bound; the blow-up is caught in the cell by test_periodic (at a control period that
+        # lets it start).
+        assert by_status == {"completed": 6, "refused": 5}, by_status
+        stiff = table[table["material.stiffness_level"] == 1.0e6]["run_id"].iloc[0]
+        blow_up = table[table["engine.fixed_timestep"] == 3.0]["run_id"].iloc[0]
+        for run_id in (stiff, blow_up):
+            assert "between two calls of its servo" in state.read_status(out / run_id)["reason"]
+        assert (table["boundary"] == "periodic").all()
     blown = table[table["status"] == "unstable"]
-    assert len(blown) == 1
-    guard = state.read_status(out / blown["run_id"].iloc[0])["guard"]
-    assert guard["guard"] in ("particle_outside", "kinetic_energy", "non_finite", "overlap")
-    assert guard["stage"] == "compaction", guard  # dt = 3 sqrt(m/kn) blows up at once, before any shear
+    assert len(blown) == (1 if boundary == "walls" else 0)
+    for run_id in blown["run_id"]:
+        guard = state.read_status(out / run_id)["guard"]
+        assert guard["guard"] in ("particle_outside", "kinetic_energy", "non_finite", "overlap")
+        assert guard["stage"] == "compaction", guard  # dt = 3 sqrt(m/kn) blows up at once, before any shear
     done = table[table["status"] == "completed"]
     assert np.isfinite(done[["qp_star", "solid_fraction", "coordination", "a_c", "a_fn"]].to_numpy()).all()
-    # Contact against wall stress, time-averaged over the same rows of the dense series.  Component by
-    # component: q from the walls leaves out the boundary's shear stress (off-centre wall forces), which at
-    # 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
+    # Contact against wall stress, time-averaged over the same rows of the dense series (in the cell the "walls"
+    # are its edges and their stress the contacts': the gaps are 0 there; test_periodic checks the exports).
+    # Component by component: q from the walls leaves out the boundary's shear stress (off-centre wall forces),
+    # which at 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
     # Measured over the seven cases, twice: |p gap| <= 8e-4, |sxx gap| <= 2.1e-3, |syy gap| <= 3.9e-4.
     assert (done["p_gap_steady"].abs() < 0.005).all(), done["p_gap_steady"]
     assert (done["sxx_gap_steady"].abs() < 0.01).all(), done["sxx_gap_steady"]

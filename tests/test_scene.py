@@ -89,6 +89,7 @@ def test_preparation_key_ignores_shear_parameters_only():
         ("sample", "size_span", 0.6),
         ("compaction", "stress_tolerance", 0.02),
         ("loading", "confining_pressure", 2e4),
+        ("loading", "boundary", "periodic"),  # the cell compacts its own packing
         ("material", "stiffness_level", 1e5),
         ("effects", "contact_damping", 0.5),
     ]:
@@ -117,3 +118,25 @@ def test_the_shear_drive_adds_its_runner_only_where_asked(loading, runner):
     assert [e["class"] for e in described["engines"]] == [
         e["class"] for e in scene.assemble(params_for({}), 0.05)["engines"]
     ]
+
+
+def test_a_periodic_cell_has_no_walls_in_its_engine_list():
+    """``loading.boundary: periodic``: no ForceEngine (nothing pushes a wall), no wall functor (no wall to collide
+    with or to make a contact geometry for), the one controller, and the effects list names the cell; its listing
+    is golden, as the effects' are."""
+    described = scene.assemble(params_for({}, loading={"boundary": "periodic"}), mean_radius=0.05)
+    assert "periodic_cell" in described["effects"]
+    found = [e["class"] for e in described["engines"]]
+    for engine in described["engines"]:
+        for group in ("functors", "geoms", "physics", "laws"):
+            found += [f["class"] for f in engine.get(group, [])]
+    assert "ForceEngine" not in found
+    assert not any("Wall" in c for c in found), found
+    assert found.count("PyRunner") == 1
+    walled = [e["class"] for e in scene.assemble(params_for({}), 0.05)["engines"]]
+    assert [c for c in walled if c != "ForceEngine"] == [e["class"] for e in described["engines"]]
+    text = "\n".join(scene.describe(described)) + "\n"
+    path = GOLDEN / "scene_periodic.txt"
+    if os.environ.get("GRANSCALP_UPDATE_GOLDEN"):
+        path.write_text(text)
+    assert text == path.read_text(), f"the cell's engine list changed; GRANSCALP_UPDATE_GOLDEN=1 rewrites {path}"

@@ -11,7 +11,11 @@ boundary (absorbing walls, a periodic cell) offers the same interface:
 - ``confine(vertical_too)``: hold the confining pressure on the lateral (and the vertical) walls;
 - ``drive(strain_rate)``: compress along y at a constant axial strain rate (1/s), the lateral stress held;
 - ``axial_strain()``: the axial strain since ``drive`` started;
-- ``fix()``, ``free()``: blocked or servo-controlled walls.
+- ``fix()``, ``free()``: blocked or servo-controlled walls;
+- ``contact_stress()``: the contacts' stress sxx, syy, sxy (Pa, compression positive);
+- ``first_grain``, ``wall_ids``: the bodies that are grains (ids from it on) and those that are walls;
+- ``branch_shift(interaction)``, ``wrap(pos)``: a contact's shift to the image body 2 touches, and a position
+  brought into the boundary (zero and the identity for walls; see ``cell.PeriodicCell``).
 """
 
 from yade import utils
@@ -21,6 +25,20 @@ WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
 WALLS = (WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP)
 #: Each wall and the axis it moves along.
 WALL_AXES = ((WALL_LEFT, 0), (WALL_RIGHT, 0), (WALL_BOTTOM, 1), (WALL_TOP, 1))
+
+
+def contact_force(phys):
+    """The force a contact law applied on body 2 (N): YADE's ``normalForce`` already holds the viscous part
+    (the FrictVisco law stores kn un n - normalViscous), so it is normal + shear, nothing added."""
+    return phys.normalForce + phys.shearForce
+
+
+def boundary_stress(f, width, height, thickness):
+    """Boundary stresses sxx, syy (Pa, compression positive) from the forces ``f`` (N) on the left, right, bottom
+    and top of a ``width`` x ``height`` box (m) of ``thickness`` (m)."""
+    sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * thickness)
+    syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * thickness)
+    return sxx, syy
 
 
 class WallBox:
@@ -40,6 +58,11 @@ class WallBox:
         The scene has gravity: the bottom wall is the floor (fixed) and the top wall alone measures syy.
     """
 
+    #: Id of the first grain (the walls are 0 to 3).
+    first_grain = len(WALLS)
+    #: Bodies that are walls.
+    wall_ids = WALLS
+
     def __init__(self, state, omega, pressure, thickness, gravity):
         self.state = state
         self.O = omega
@@ -50,8 +73,9 @@ class WallBox:
         self.step_forces = None  # (step, forces): the contact forces of a step whose applied forces changed after
 
     # ----------------------------------------------------------------- walls
-    def build(self, box, material):
-        """Append the four walls (ids 0 to 3) at the box ``(x0, x1, y0, y1)`` (m), of material id ``material``."""
+    def build(self, box, material, depth=None):
+        """Append the four walls (ids 0 to 3) at the box ``(x0, x1, y0, y1)`` (m), of material id ``material``
+        (``depth``: unused, the walls are planes)."""
         x0, x1, y0, y1 = box
         walls = [
             utils.wall(x0, axis=0, sense=1, material=material),
@@ -130,13 +154,44 @@ class WallBox:
         """Boundary stresses sxx, syy (Pa, compression positive) from the wall forces ``f`` (N)."""
         x0, x1, y0, y1 = self.box()
         width, height = x1 - x0, y1 - y0
-        sxx = 0.5 * (f[WALL_LEFT] * -1.0 + f[WALL_RIGHT]) / (height * self.thickness)
+        sxx, syy = boundary_stress(f, width, height, self.thickness)
         if self.gravity:
             # Under gravity the bottom wall carries the weight too: the top wall alone measures p.
             syy = f[WALL_TOP] / (width * self.thickness)
-        else:
-            syy = 0.5 * (f[WALL_BOTTOM] * -1.0 + f[WALL_TOP]) / (width * self.thickness)
         return sxx, syy
+
+    def contact_stress(self):
+        """Contact stress over all contacts (Pa, compression positive), as ``granscalp.reduce`` defines it.
+
+        YADE's ``getStress`` sums (normalForce + shearForce) (x) (x1 - x2) over every interaction in C++, with
+        a wall's position as its centre; for grain-wall contacts the lever is then moved from the wall's
+        position to the contact point, over the few wall contacts only.
+        """
+        O = self.O
+        x0, x1, y0, y1 = self.box()
+        volume = (x1 - x0) * (y1 - y0) * self.thickness
+        g = utils.getStress(volume)
+        sxx, syy, sxy = -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
+        cxx = cyy = cxy = 0.0
+        for wid in WALLS:
+            wall_pos = O.bodies[wid].state.pos
+            for i in O.interactions.withBody(wid):
+                if not i.isReal:
+                    continue
+                f = contact_force(i.phys)
+                d = wall_pos - i.geom.contactPoint if i.id1 == wid else i.geom.contactPoint - wall_pos
+                cxx += f[0] * d[0]
+                cyy += f[1] * d[1]
+                cxy += 0.5 * (f[0] * d[1] + f[1] * d[0])
+        return sxx + float(cxx) / volume, syy + float(cyy) / volume, sxy + float(cxy) / volume
+
+    def branch_shift(self, interaction):
+        """No images between walls: body 2 is where it is (m)."""
+        return Vector3(0.0, 0.0, 0.0)
+
+    def wrap(self, pos):
+        """Positions are in the box already (m)."""
+        return pos
 
     def axial_strain(self):
         """Axial strain (compression positive) since :meth:`drive` set the reference height."""

@@ -85,7 +85,9 @@ SNAPSHOT_CONTACT_COLUMNS = (
 #: Bodies: id, centre (m), radius (m), velocities (m/s, rad/s; nan unless exported), YADE's total force (N).
 BODY_COLUMNS = ("id", "x", "y", "r", "vx", "vy", "wz", "fx", "fy")
 #: Walls of a snapshot, one row each (left, right, bottom, top): position along the wall's axis (m),
-#: YADE's own contact force on the wall along that axis (N: its force container less the applied force).
+#: YADE's own contact force on the wall along that axis (N: its force container less the applied force).  A
+#: periodic cell has no walls: its rows are the cell's edges (0, W, 0, H) and the force the contacts' stress
+#: transmits across each (-sxx H t, sxx H t, -syy W t, syy W t), as in the dense series.
 WALL_COLUMNS = ("position", "force")
 #: The dense series, one row every ``engine.history_period`` steps of every stage: stage code, step, step
 #: within the stage, time (s), axial strain, time step (s), wall positions (m), YADE's contact force on each

@@ -84,6 +84,8 @@ class Controller:
         strain = self.axial_strain()
         checked = due("guards", stage_step)
         self.last_control = (O.iter, forces, checked)
+        if not self.boundary.wall_ids:  # a periodic cell: no wall holds a blow-up in
+            self.guard(self.guards.runaway())
         if checked:
             self.guard(self.guards.check(stage, forces))
         if due("history", stage_step):

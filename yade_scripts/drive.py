@@ -99,7 +99,7 @@ class WallDrive:
         if self.kind == "affine":
             y_mid = 0.5 * (y0 + y1)
             for b in O.bodies:
-                if b.id >= 4:
+                if b.id >= self.boundary.first_grain:
                     b.state.vel = Vector3(0.0, -strain_rate * (b.state.pos[1] - y_mid), 0.0)
         if self.kind == "ramp":
             self.set_driven(0.0)
@@ -121,7 +121,7 @@ class WallDrive:
         shear's first step (a reused packing's contacts are detected in it)."""
         st = self.state
         x0, x1, y0, y1 = self.boundary.box()
-        sx, sy, mass = network_moduli()
+        sx, sy, mass = network_moduli(self.boundary.first_grain)
         if sy <= 0.0 or sx <= 0.0:
             raise RuntimeError("drive: no grain contacts to estimate the wave speed from")
         wave = kinematics.affine_wave(sx, sy, mass, x1 - x0, y1 - y0)
@@ -230,18 +230,18 @@ class WallDrive:
         return [st.wall_targets[0] - y0, y1 - st.wall_targets[1]]
 
 
-def network_moduli():
-    """``kinematics.network_moduli`` of the grain contacts now (each contact's own kn and kt), and the grains' mass M
-    (kg)."""
+def network_moduli(first_grain):
+    """``kinematics.network_moduli`` of the grain contacts now (each contact's own kn and kt; grains are bodies
+    ``first_grain`` on, between walls), and the grains' mass M (kg)."""
     rows = []
     bodies = O.bodies
     for i in O.interactions:
-        if not i.isReal or i.id1 < 4 or i.id2 < 4:
+        if not i.isReal or i.id1 < first_grain or i.id2 < first_grain:
             continue
         n = i.geom.normal
         branch = bodies[i.id2].state.pos - bodies[i.id1].state.pos
         rows.append((float(i.phys.kn), float(i.phys.ks), float(branch[0]), float(branch[1]), float(n[0]), float(n[1])))
-    mass = sum(float(b.state.mass) for b in bodies if b.id >= 4)
+    mass = sum(float(b.state.mass) for b in bodies if b.id >= first_grain)
     if not rows:
         return 0.0, 0.0, mass
     kn, kt, lx, ly, nx, ny = zip(*rows)

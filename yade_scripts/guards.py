@@ -17,6 +17,10 @@ last instant happens to be within its patience still completes.
 
 import math
 
+#: A periodic cell's grains may spread over this many cells (their positions are not wrapped) before
+#: :meth:`Guards.runaway` calls it a blow-up.
+RUNAWAY_CELLS = 100.0
+
 
 def lateral_stress_trips(off_streak, patience, checks, final):
     """Whether the lateral-stress guard trips.
@@ -56,8 +60,9 @@ class Guards:
         The time-step cap (s), the smallest diameter (m), the normal stiffness (N/m).
     omega, utils : object
         YADE's ``Omega()`` and ``yade.utils`` (or stand-ins with the same reads).
-    boundary : boundary.WallBox
-        The walls: ``box()`` (m) and ``wall_stress(forces)`` (Pa).
+    boundary : boundary.WallBox or cell.PeriodicCell
+        The boundary: ``box()`` (m), ``wall_ids`` (none: a periodic cell), ``first_grain`` and
+        ``wall_stress(forces)`` (Pa).
     """
 
     def __init__(self, state, thresholds, pressure, thickness, dt_cap, d_min, kn, omega, utils, boundary):
@@ -100,7 +105,8 @@ class Guards:
             return "non_finite", dict(
                 grain_extent=extent, box=[x0, x1, y0, y1], kinetic_energy=kinetic, wall_forces=forces
             )
-        outside = max(x0 - extent[0], extent[2] - x1, y0 - extent[1], extent[3] - y1)
+        # A periodic cell (no walls) holds every grain: nothing is outside it.
+        outside = max(x0 - extent[0], extent[2] - x1, y0 - extent[1], extent[3] - y1) if self.boundary.wall_ids else 0.0
         if outside > float(g["outside_tolerance"]) * self.d_min:
             limit = float(g["outside_tolerance"]) * self.d_min
             return "particle_outside", dict(body=self.farthest_outside(), distance_m=outside, limit_m=limit)
@@ -121,6 +127,21 @@ class Guards:
         if stage == "shear":
             return self.check_lateral_stress(forces, final, checks + (0 if repeat else 1), repeat)
         return None
+
+    def runaway(self):
+        """A periodic cell's blow-up, between the periodic checks: ``non_finite`` once the grains' extent or kinetic
+        energy is not finite or the extent spans more than ``RUNAWAY_CELLS`` cells, or None.  No wall holds a grain
+        in a cell, and YADE's collider can hang on grains flung across many periods before the next periodic check
+        (seen: a forced blow-up stuck in step 61 for minutes), so the controller runs this at every call there
+        (YADE's reductions, C++)."""
+        x0, x1, y0, y1 = self.boundary.box()
+        lo, hi = self.utils.aabbExtrema()
+        extent = [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])]
+        kinetic = float(self.utils.kineticEnergy())
+        finite = all(math.isfinite(v) for v in extent + [kinetic])
+        if finite and max((extent[2] - extent[0]) / (x1 - x0), (extent[3] - extent[1]) / (y1 - y0)) <= RUNAWAY_CELLS:
+            return None
+        return "non_finite", dict(grain_extent=extent, box=[x0, x1, y0, y1], kinetic_energy=kinetic)
 
     def check_lateral_stress(self, forces, final, checks, repeat):
         """The lateral-stress guard (shear): |sxx / p - 1| within ``lateral_stress_tolerance``, with patience."""
@@ -154,7 +175,7 @@ class Guards:
         x0, x1, y0, y1 = self.boundary.box()
         worst, body = -1.0, -1
         bodies = self.O.bodies
-        for bid in range(4, len(bodies)):
+        for bid in range(self.boundary.first_grain, len(bodies)):
             pos, r = bodies[bid].state.pos, bodies[bid].shape.radius
             out = max(x0 - (pos[0] - r), (pos[0] + r) - x1, y0 - (pos[1] - r), (pos[1] + r) - y1)
             if not math.isfinite(out) or out > worst:

@@ -73,3 +73,11 @@ def affine_wave(sx, sy, mass, width, height):
     relaxation, free lateral walls): the measured period is longer (README, issue 22)."""
     cx, cy = math.sqrt(sx / mass), math.sqrt(sy / mass)
     return {"wave_speed": [cx, cy], "period": 2.0 * float(height) / cy}
+
+
+def drive_stress_per_call(stiffness_level, inertial_number, control_period, timestep_factor):
+    """An upper bound on the stress change (over p) that the axial drive makes between two calls of a periodic
+    cell's servo, where an affine strain loads every contact at once: kappa x strain rate x control_period x dt, with
+    the sample's affine modulus at most kappa p (measured 0.6-1.0), dt = ``timestep_factor`` sqrt(m_min / kn) at most
+    and d_min <= d of I, i.e. sqrt(kappa pi) I n c / 2 (kappa = kn / (p t) = ``stiffness_level``)."""
+    return math.sqrt(stiffness_level * math.pi) * inertial_number * control_period * timestep_factor / 2.0

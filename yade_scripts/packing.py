@@ -82,7 +82,8 @@ class Packing:
         """Switch to the shearing friction for every contact, old and new (walls: at most the wall friction)."""
         mu = float(self.seq.p["material"]["friction"])
         mu_wall = float(self.seq.p["effects"]["wall_friction"])
+        first = self.seq.boundary.first_grain
         O.materials[GRAIN_MATERIAL].frictionAngle = math.atan(mu)
         for i in O.interactions:
             if i.isReal:
-                i.phys.tangensOfFrictionAngle = mu if (i.id1 >= 4 and i.id2 >= 4) else min(mu, mu_wall)
+                i.phys.tangensOfFrictionAngle = mu if (i.id1 >= first and i.id2 >= first) else min(mu, mu_wall)

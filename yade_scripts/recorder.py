@@ -12,7 +12,6 @@ import os
 import time
 
 import numpy as np
-from boundary import WALLS
 from contract import (
     BODY_COLUMNS,
     HISTORY_COLUMNS,
@@ -25,12 +24,6 @@ from contract import (
 )
 from files import save_table_npz
 from yade import utils
-
-
-def contact_force(phys):
-    """The force a contact law applied on body 2 (N): YADE's ``normalForce`` already holds the viscous part
-    (the FrictVisco law stores kn un n - normalViscous), so it is normal + shear, nothing added."""
-    return phys.normalForce + phys.shearForce
 
 
 class Recorder:
@@ -63,29 +56,9 @@ class Recorder:
 
     # ------------------------------------------------------------ measures
     def contact_stress(self):
-        """Contact stress over all contacts (Pa, compression positive), as ``granscalp.reduce`` defines it.
-
-        YADE's ``getStress`` sums (normalForce + shearForce) (x) (x1 - x2) over every interaction in C++, with
-        a wall's position as its centre; for grain-wall contacts the lever is then moved from the wall's
-        position to the contact point, over the few wall contacts only.
-        """
-        O = self.O
-        x0, x1, y0, y1 = self.boundary.box()
-        volume = (x1 - x0) * (y1 - y0) * self.thickness
-        g = utils.getStress(volume)
-        sxx, syy, sxy = -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
-        cxx = cyy = cxy = 0.0
-        for wid in WALLS:
-            wall_pos = O.bodies[wid].state.pos
-            for i in O.interactions.withBody(wid):
-                if not i.isReal:
-                    continue
-                f = contact_force(i.phys)
-                d = wall_pos - i.geom.contactPoint if i.id1 == wid else i.geom.contactPoint - wall_pos
-                cxx += f[0] * d[0]
-                cyy += f[1] * d[1]
-                cxy += 0.5 * (f[0] * d[1] + f[1] * d[0])
-        return sxx + float(cxx) / volume, syy + float(cyy) / volume, sxy + float(cxy) / volume
+        """Contact stress over all contacts (Pa, compression positive), as ``granscalp.reduce`` defines it: the
+        boundary's (``boundary.WallBox.contact_stress``, ``cell.PeriodicCell.contact_stress``)."""
+        return self.boundary.contact_stress()
 
     # ------------------------------------------------------------ the dense series
     def record(self, stage, stage_step, strain, forces):
@@ -141,6 +114,8 @@ class Recorder:
         O, rec = self.O, self.state.recorder
         t0 = time.time()
         rows = []
+        boundary = self.boundary
+        first, periodic = boundary.first_grain, not boundary.wall_ids
         for i in O.interactions:
             if not i.isReal:
                 continue
@@ -150,19 +125,24 @@ class Recorder:
             n = i.geom.normal
             cp = i.geom.contactPoint
             x1, x2 = b1.state.pos, b2.state.pos
-            r1 = b1.shape.radius if i.id1 >= 4 else 0.0
-            r2 = b2.shape.radius if i.id2 >= 4 else 0.0
+            if periodic:  # body 1 in the cell; body 2 and the contact point where they are from it (image shift)
+                moved = boundary.wrap(x1) - x1
+                x2 = x2 + boundary.branch_shift(i) + moved
+                x1, cp = x1 + moved, cp + moved
+            r1 = b1.shape.radius if i.id1 >= first else 0.0
+            r2 = b2.shape.radius if i.id2 >= first else 0.0
             rows.append(
                 (i.id1, i.id2, x1[0], x1[1], x2[0], x2[1], r1, r2, n[0], n[1], cp[0], cp[1])
                 + (fn[0], fn[1], ft[0], ft[1], i.geom.penetrationDepth)
             )
         velocities = "velocities" in self.params["scene"]["exports"]
         bodies = []
-        for bid in range(4, len(O.bodies)):
+        for bid in range(first, len(O.bodies)):
             st = O.bodies[bid].state
             v = (st.vel[0], st.vel[1], st.angVel[2]) if velocities else (float("nan"),) * 3
             f = O.forces.f(bid, sync=True)
-            bodies.append((bid, st.pos[0], st.pos[1], O.bodies[bid].shape.radius) + v + (f[0], f[1]))
+            pos = boundary.wrap(st.pos)
+            bodies.append((bid, pos[0], pos[1], O.bodies[bid].shape.radius) + v + (f[0], f[1]))
         x0, x1, y0, y1 = self.boundary.box()
         name = self.snapshot_path(rec.snapshot_index)
         save_table_npz(
@@ -179,6 +159,8 @@ class Recorder:
                     "strain": strain,
                     "stage": stage,
                     "stress_yade": list(self.contact_stress()),
+                    "boundary": "periodic" if periodic else "walls",
+                    "first_grain": first,
                 },
             ),
         )

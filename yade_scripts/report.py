@@ -42,4 +42,5 @@ def engine_record(seq):
         "contacts_redetected": seq.redetect,
         "restarts": run.restarts,
         "drive": seq.drive.record(O.dt),
+        "boundary": seq.p["loading"]["boundary"],
     }

@@ -42,7 +42,7 @@ class ScheduleState:
 
 @dataclass
 class BoundaryState:
-    """The walls' control (``boundary.WallBox``).
+    """The boundary's control (``boundary.WallBox``, ``cell.PeriodicCell``).
 
     Attributes
     ----------
@@ -50,10 +50,22 @@ class BoundaryState:
         The force (N, x and y) applied on each wall (left, right, bottom, top) by its ForceEngine.
     height0 : float or None
         The box height (m) at the start of the shear, the reference of the axial strain.
+    servo_integral : list of float
+        A periodic cell's servo (``cell.PeriodicCell``): the integral terms along x and y (1).
+    servo_step : int
+        The step of that servo's last call.
+    servo_calls : int
+        The servo's calls so far.
+    servo_modulus : float
+        The contacts' mean affine modulus (N m) it last measured.
     """
 
     applied: list = field(default_factory=lambda: [(0.0, 0.0)] * 4)
     height0: float | None = None
+    servo_integral: list = field(default_factory=lambda: [0.0, 0.0])
+    servo_step: int = 0
+    servo_calls: int = 0
+    servo_modulus: float = 0.0
 
     def restored(self):
         """After a JSON round trip: the applied forces as tuples again."""

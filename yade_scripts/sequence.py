@@ -15,6 +15,7 @@ import numpy as np
 import report
 import yade
 from boundary import WallBox
+from cell import CELL_DEPTH, SERVO_INERTIAL_NUMBER, PeriodicCell
 from checkpointer import Checkpointer
 from compaction import Compaction
 from contract import ENGINE_FILE
@@ -53,7 +54,8 @@ class Biaxial:
         gravity = any(
             e["class"] == "GravityEngine" and any(e["args"]["gravity"]["vector3"]) for e in params["scene"]["engines"]
         )
-        masses = float(sample["density"]) * np.pi * self.radii**2 * self.thickness
+        rho = float(sample["density"])
+        masses = rho * np.pi * self.radii**2 * self.thickness
         self.dt_cap = kinematics.timestep(params["engine"]["timestep_cap"], masses.min(), self.kn)
         fixed = params["engine"]["fixed_timestep"]
         self.fixed_dt = kinematics.timestep(fixed, masses.min(), self.kn) if fixed else None
@@ -66,7 +68,13 @@ class Biaxial:
         self.state = st = EngineState()
         self.run = st.run
         self.schedule = Schedule(st.schedule, params)
-        self.boundary = WallBox(st.boundary, O, self.pressure, self.thickness, gravity)
+        if loading["boundary"] == "periodic":
+            d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])
+            servo_rate = kinematics.strain_rate(SERVO_INERTIAL_NUMBER, d_inertial, rho, self.pressure)
+            period = int(params["engine"]["control_period"])
+            self.boundary = PeriodicCell(st.boundary, O, self.pressure, self.thickness, servo_rate, period)
+        else:
+            self.boundary = WallBox(st.boundary, O, self.pressure, self.thickness, gravity)
         self.drive = WallDrive(
             st.drive, self.boundary, loading, self.pressure, self.thickness, params["scene"].get("shear_engines", [])
         )
@@ -107,8 +115,9 @@ class Biaxial:
         self.run.timings["placement_s"] = time.time() - t0
         density = float(sample["density"])
         grain_mat = O.materials.append(assembly.instantiate(scene["materials"]["grains"], label="grains"))
-        wall_mat = O.materials.append(assembly.instantiate(scene["materials"]["walls"], label="walls"))
-        self.boundary.build(box, wall_mat)
+        walls = scene["materials"].get("walls")  # none in a periodic cell
+        wall_mat = O.materials.append(assembly.instantiate(walls, label="walls")) if walls else None
+        self.boundary.build(box, wall_mat, CELL_DEPTH * float(2.0 * self.radii.max()))
         O.bodies.append(assembly.grains(self.radii, centres, grain_mat, density, self.thickness))
         masses = density * np.pi * self.radii**2 * self.thickness
         x0, x1, y0, y1 = box
@@ -147,10 +156,10 @@ class Biaxial:
         self.run.prep_info["deposition"] = {"steps": steps, "mean_y_before": before, "mean_y_after": after}
 
     def mean_grain_height(self):
-        return float(np.mean([O.bodies[i].state.pos[1] for i in range(4, len(O.bodies))]))
+        return float(np.mean([O.bodies[i].state.pos[1] for i in range(self.boundary.first_grain, len(O.bodies))]))
 
     def start_shear(self):
-        """Set the shear stage up: walls driven at the strain rate of I, the lateral stress held."""
+        """Set the shear stage up: walls (or the cell) driven at the strain rate of I, the lateral stress held."""
         self.run.shear_t0_elapsed = self.ctl.elapsed()
         self.ctl.begin_stage("shear")
         loading = self.p["loading"]
