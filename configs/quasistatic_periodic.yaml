@@ -17,8 +17,9 @@ loading:
   axial_strain: 0.15
   export_interval: 0.01
   steady_state_start: 0.08
-  boundary: periodic
 execution:
   jobs: 2
 sweep:
+  grid:
+    loading.boundary: [periodic]
   replicates: 10

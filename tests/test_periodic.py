@@ -191,3 +191,45 @@ def test_kill_9_mid_shear_in_the_cell_resumes_as_the_uninterrupted_run(tmp_path,
         engine_info(reference_dir)["n_snapshots"],
     )
     assert not (run_dir / checkpoint.FOLDER).exists()
+
+
+def test_every_figure_is_drawn_from_a_periodic_run(reference):
+    """`granscalp plot` on the cell's campaign: every figure written and not blank (the packing and force figures
+    draw the cell's grains, wrapped into it, and its contacts across the edges)."""
+    import matplotlib.image
+
+    result = invoke("plot", str(reference))
+    assert result.exit_code == 0, result.output
+    run_dir = run_of(reference)
+    stems = ["fig1_grading_curves", "qp_vs_strain", f"fig2_packing_{run_dir.name}", f"fig4_forces_{run_dir.name}"]
+    for stem in stems:
+        pixels = matplotlib.image.imread(reference / "figures" / f"{stem}.png")
+        assert pixels[..., :3].std() > 0.05, f"{stem} looks blank"
+
+
+def test_compare_reads_a_scalping_campaign_run_in_the_cell(tmp_path, yade_available):
+    """configs/scalping.yaml's prototype and first variant (scalped at 56 mm, in a 0.3 m device), tiny and in the
+    cell: the sweep completes and `compare` gives the variant's difference with its interval."""
+    import yaml
+
+    from .conftest import ROOT
+
+    raw = yaml.safe_load((ROOT / "configs" / "scalping.yaml").read_text())
+    raw["sample"]["grading"] = str(ROOT / "configs" / raw["sample"]["grading"])
+    raw["sample"]["min_width_ratio"] = 3.0
+    raw["loading"].update(axial_strain=0.01, export_interval=0.005, steady_state_start=0.005, boundary="periodic")
+    zipped = {key: values[:2] for key, values in raw["sweep"]["zip"].items()}
+    zipped["sample.box_width_in_dmax"] = [4, None]
+    zipped["sample.device_width"] = [None, 0.3]
+    raw["sweep"].update(zip=zipped, replicates=1)
+    path = tmp_path / "scalping.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "c"
+    result = invoke("sweep", str(path), "--out", str(out), "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out / "summary.csv")
+    assert (table["boundary"] == "periodic").all()
+    compared = invoke("compare", str(out))
+    assert compared.exit_code == 0, compared.output
+    assert "scalping at 56 mm" in compared.output
+    assert "changes (q/p)* by" in compared.output
