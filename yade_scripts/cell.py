@@ -13,8 +13,8 @@ the recorder and the checkpoints work unchanged:
   contacts' stress;
 - the confining pressure is held by a servo on the velocity gradient (:meth:`confine`, called by the controller
   every ``engine.control_period`` steps): a proportional-integral law on the relative stress error e = (s - p) / p,
-  its gain scaled by the sample's affine stiffness (:meth:`affine_modulus`, so that the loop's gain per call is
-  ``SERVO_GAIN`` at most whatever the grains' stiffness), its rate bounded by that of inertial number
+  its gain scaled by the sample's affine stiffness (:meth:`affine_modulus`, so that one call corrects the fraction
+  ``SERVO_GAIN`` of the error whatever the grains' stiffness and sizes), its rate bounded by that of inertial number
   ``SERVO_INERTIAL_NUMBER``; the axial strain rate is imposed (:meth:`drive`).
 
 Grains are bodies 0 on (``first_grain``); there are no wall contacts.
@@ -28,8 +28,9 @@ from yade.minieigenHP import Matrix3, Vector3
 CELL_DEPTH = 10.0
 #: The servo's largest strain rate, as an inertial number (that of ``guards.max_inertial_number``'s default).
 SERVO_INERTIAL_NUMBER = 0.01
-#: The servo's gain: the fraction of the stress error it would correct in one call if the sample were as stiff as
-#: its affine estimate (the contact network is softer: measured 2.8-3.0x the affine wave period, ~8x softer).
+#: The servo's gain: the fraction of the stress error one call corrects at the affine modulus (an affine strain of
+#: the cell loads every contact at once, so the stress answers at that modulus; at 1.0 the servo chattered between
+#: its bounds, measured at 200 disks).
 SERVO_GAIN = 0.25
 #: The servo's integral time, in time steps: its integral takes out the proportional law's lag, so that the
 #: lateral stress's mean is p (measured at 200 disks, 4 % shear: 2,000 steps left it 1.4 % below p over a window
@@ -49,11 +50,11 @@ def contact_modulus(omega):
             continue
         g, n = i.geom, i.geom.normal
         length = float(g.refR1 + g.refR2)
-        rows.append((float(i.phys.kn), float(i.phys.ks), length * float(n[0]), length * float(n[1]), n[0], n[1]))
+        nx, ny = float(n[0]), float(n[1])
+        rows.append((float(i.phys.kn), float(i.phys.ks), length * nx, length * ny, nx, ny))
     if not rows:
         return 0.0
-    kn, kt, lx, ly, nx, ny = zip(*rows)
-    return max(kinematics.network_moduli(kn, kt, lx, ly, [float(v) for v in nx], [float(v) for v in ny])) / len(rows)
+    return max(kinematics.network_moduli(*zip(*rows))) / len(rows)
 
 
 class PeriodicCell:
