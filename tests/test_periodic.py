@@ -16,7 +16,17 @@ from granscalp.yade_scripts import checkpoint
 from granscalp import reduce, state, store
 
 from .conftest import TINY, copy_packings, engine_info, frozen_when, invoke, shared
-from .test_checkpoints import assert_resumed_as_uninterrupted, sealed_in, snapshot_files, start, stop, sweep
+from .test_checkpoints import (
+    STRESSES,
+    assert_resumed_as_uninterrupted,
+    compacting,
+    sealed_in,
+    series,
+    snapshot_files,
+    start,
+    stop,
+    sweep,
+)
 
 # One worker runs the module: its shared fixture is made there.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("periodic")]
@@ -233,3 +243,33 @@ def test_compare_reads_a_scalping_campaign_run_in_the_cell(tmp_path, yade_availa
     assert compared.exit_code == 0, compared.output
     assert "scalping at 56 mm" in compared.output
     assert "changes (q/p)* by" in compared.output
+
+
+def test_kill_9_mid_compaction_in_the_cell_resumes_the_compaction_where_it_stopped(tmp_path, reference):
+    """The servo of both axes in the compaction (its integrals, its last call, its contact modulus and when it was
+    measured) is in the checkpoint: after kill -9 in the compaction the series is the uninterrupted run's, bitwise
+    up to the restart and to 1e-12 of p in the five rows after it (test_checkpoints' bound for walls; a servo
+    restarted from rest changes the cell's rates at once)."""
+    out = tmp_path / "c"
+    proc = start(out, *PERIODIC)
+    run_dir, pid, found = frozen_when(
+        proc, out, lambda d: compacting(d) and sealed_in("compaction")(d), what="a compaction checkpoint"
+    )
+    stop(proc, pid, signal.SIGKILL)
+    assert state.read_status(run_dir)["status"] == "interrupted"
+    resumed = sweep(out, *PERIODIC)
+    assert resumed.returncode == 0, resumed.stderr
+    (restart,) = engine_info(run_dir)["restarts"]
+    assert (restart["stage"], restart["step"]) == ("compaction", found["step"])
+    ours, theirs = series(run_dir, "compaction"), series(run_of(reference), "compaction")
+    steps = ours.index.to_numpy()
+    assert steps[0] < restart["step"] < steps[-1]
+    before = steps[steps <= restart["step"]]
+    pd.testing.assert_frame_equal(
+        ours.loc[before, ["time", *STRESSES]], theirs.loc[before, ["time", *STRESSES]], rtol=0, atol=0
+    )
+    after = steps[steps > restart["step"]][:5]
+    assert len(after) == 5
+    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
+    print(f"after the restart: {gap.max(axis=1).to_numpy()}")
+    assert gap.to_numpy().max() <= 1e-12, gap
