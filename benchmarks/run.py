@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 
 from .accuracy import accuracy
+from .cell import cell
 from .common import BASE, OUT, write_table
 from .drive import drive
 from .effects import effects
@@ -43,6 +44,7 @@ BENCHMARKS = {
     "accuracy": accuracy,
     "effects": effects,
     "drive": drive,
+    "cell": cell,
     "reuse": reuse,
     "reduction": reduction,
     "series": series,
@@ -67,6 +69,7 @@ SCENES = {
     "scaling_70k_s08": "70,000 disks, s = 0.8, 0.2 % axial strain",
     "jobs": "4 runs of 600 disks, 4 % axial strain",
     "drive": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the absorbing walls on one packing",
+    "cell": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the periodic cell, each its packing",
 }
 
 
