@@ -7,7 +7,7 @@ import pandas as pd
 
 from granscalp import state, store
 
-from .common import BASE, OUT, run_config, shear_row
+from .common import OUT, brief_shear, run_config, shear_row
 
 
 def cell(repeats: int = 2, sizes: tuple[int, ...] = (400, 2000)) -> dict[str, pd.DataFrame]:
@@ -18,12 +18,7 @@ def cell(repeats: int = 2, sizes: tuple[int, ...] = (400, 2000)) -> dict[str, pd
     rows = []
     for n in sizes:
         for repeat in range(repeats):
-            raw = {
-                **BASE,
-                "sample": {**BASE["sample"], "n_particles": n},
-                "loading": {**BASE["loading"], "axial_strain": 0.02, "steady_state_start": 0.01},
-                "sweep": {"grid": {"s": [0.5], "loading.boundary": ["walls", "periodic"]}},
-            }
+            raw = brief_shear(n, {"grid": {"s": [0.5], "loading.boundary": ["walls", "periodic"]}})
             for run in run_config(raw, OUT / f"cell_{n}_{repeat}").runs:
                 row = {"n": n, "repeat": repeat, **shear_row(run)}
                 if row["status"] == "completed":

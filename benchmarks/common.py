@@ -25,6 +25,16 @@ BASE = {
 }
 
 
+def brief_shear(n: int, sweep: dict) -> dict:
+    """BASE at ``n`` disks, sheared to 2 % (window from 1 %), with the sweep section ``sweep``."""
+    return {
+        **BASE,
+        "sample": {**BASE["sample"], "n_particles": n},
+        "loading": {**BASE["loading"], "axial_strain": 0.02, "steady_state_start": 0.01},
+        "sweep": sweep,
+    }
+
+
 def _cpu_clock() -> tuple[float, float, float]:
     """(wall clock, busy CPU seconds of the whole machine, CPU seconds of this process and its reaped children)."""
     with open("/proc/stat") as fh:

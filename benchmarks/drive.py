@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from .common import BASE, OUT, run_sequentially
+from .common import OUT, brief_shear, run_sequentially
 
 #: The paper's walls, then the ramped start with absorbing walls: one campaign, so one packing (shear-only keys).
 WALLS = {"loading.start": ["impulsive", "ramp"], "loading.absorber": [None, 0.4]}
@@ -17,12 +17,7 @@ def drive(repeats: int = 2, sizes: tuple[int, ...] = (400, 2000)) -> dict[str, p
     rows = []
     for n in sizes:
         for repeat in range(repeats):
-            raw = {
-                **BASE,
-                "sample": {**BASE["sample"], "n_particles": n},
-                "loading": {**BASE["loading"], "axial_strain": 0.02, "steady_state_start": 0.01},
-                "sweep": {"grid": {"s": [0.5]}, "zip": WALLS},
-            }
+            raw = brief_shear(n, {"grid": {"s": [0.5]}, "zip": WALLS})
             for row in run_sequentially(raw, OUT / f"drive_{n}_{repeat}"):
                 rows.append({"n": n, "repeat": repeat, **row})
     table = pd.DataFrame(rows)

@@ -286,18 +286,25 @@ def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path, referen
     assert "written by another engine version" in log
 
 
-def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path, reference):
-    """A restart in compaction carries the scene and series over; its (q/p)* is not compared with the
-    uninterrupted run's: the rest of the compaction makes another packing (README, Checkpoints)."""
-    out = tmp_path / "c"
-    proc = start(out, *BRIEF_SHEAR)
+def killed_and_resumed_in_compaction(out: Path, *extra: str) -> tuple[Path, dict]:
+    """Start the sweep, kill -9 its engine at a compaction checkpoint (the packing not made yet), check that the run
+    is interrupted, run the sweep again to its end: the run's folder and the checkpoint it resumed from."""
+    proc = start(out, *extra)
     run_dir, pid, found = frozen_when(
         proc, out, lambda d: compacting(d) and sealed_in("compaction")(d), what="a compaction checkpoint"
     )
     stop(proc, pid, signal.SIGKILL)
     assert state.read_status(run_dir)["status"] == "interrupted"
-    resumed = sweep(out, *BRIEF_SHEAR)
+    resumed = sweep(out, *extra)
     assert resumed.returncode == 0, resumed.stderr
+    return run_dir, found
+
+
+def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path, reference):
+    """A restart in compaction carries the scene and series over; its (q/p)* is not compared with the
+    uninterrupted run's: the rest of the compaction makes another packing (README, Checkpoints)."""
+    out = tmp_path / "c"
+    run_dir, found = killed_and_resumed_in_compaction(out, *BRIEF_SHEAR)
     log = (run_dir / "engine.log").read_text()
     info = engine_info(run_dir)
     (restart,) = info["restarts"]

@@ -19,7 +19,7 @@ from .conftest import TINY, copy_packings, engine_info, frozen_when, invoke, sha
 from .test_checkpoints import (
     STRESSES,
     assert_resumed_as_uninterrupted,
-    compacting,
+    killed_and_resumed_in_compaction,
     sealed_in,
     series,
     snapshot_files,
@@ -250,15 +250,7 @@ def test_kill_9_mid_compaction_in_the_cell_resumes_the_compaction_where_it_stopp
     measured) is in the checkpoint: after kill -9 in the compaction the series is the uninterrupted run's, bitwise
     up to the restart and to 1e-12 of p in the five rows after it (test_checkpoints' bound for walls; a servo
     restarted from rest changes the cell's rates at once)."""
-    out = tmp_path / "c"
-    proc = start(out, *PERIODIC)
-    run_dir, pid, found = frozen_when(
-        proc, out, lambda d: compacting(d) and sealed_in("compaction")(d), what="a compaction checkpoint"
-    )
-    stop(proc, pid, signal.SIGKILL)
-    assert state.read_status(run_dir)["status"] == "interrupted"
-    resumed = sweep(out, *PERIODIC)
-    assert resumed.returncode == 0, resumed.stderr
+    run_dir, found = killed_and_resumed_in_compaction(tmp_path / "c", *PERIODIC)
     (restart,) = engine_info(run_dir)["restarts"]
     assert (restart["stage"], restart["step"]) == ("compaction", found["step"])
     ours, theirs = series(run_dir, "compaction"), series(run_of(reference), "compaction")
