@@ -286,13 +286,17 @@ def test_a_checkpoint_of_another_engine_version_is_passed_over(tmp_path, referen
     assert "written by another engine version" in log
 
 
-def killed_and_resumed_in_compaction(out: Path, *extra: str) -> tuple[Path, dict]:
-    """Start the sweep, kill -9 its engine at a compaction checkpoint (the packing not made yet), check that the run
-    is interrupted, run the sweep again to its end: the run's folder and the checkpoint it resumed from."""
+def killed_and_resumed_in_compaction(out: Path, *extra: str, after_step: int = 0) -> tuple[Path, dict]:
+    """Start the sweep, kill -9 its engine at a compaction checkpoint (the packing not made yet) of a step beyond
+    ``after_step``, check that the run is interrupted, run the sweep again to its end: the run's folder and the
+    checkpoint it resumed from."""
+
+    def condition(run_dir: Path):
+        found = compacting(run_dir) and sealed_in("compaction")(run_dir)
+        return found if found and found["step"] > after_step else None
+
     proc = start(out, *extra)
-    run_dir, pid, found = frozen_when(
-        proc, out, lambda d: compacting(d) and sealed_in("compaction")(d), what="a compaction checkpoint"
-    )
+    run_dir, pid, found = frozen_when(proc, out, condition, what=f"a compaction checkpoint after step {after_step}")
     stop(proc, pid, signal.SIGKILL)
     assert state.read_status(run_dir)["status"] == "interrupted"
     resumed = sweep(out, *extra)

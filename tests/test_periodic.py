@@ -247,13 +247,18 @@ def test_compare_reads_a_scalping_campaign_run_in_the_cell(tmp_path, yade_availa
 
 def test_kill_9_mid_compaction_in_the_cell_resumes_the_compaction_where_it_stopped(tmp_path, reference):
     """The servo of both axes in the compaction (its integrals, its last call, its contact modulus and when it was
-    measured) is in the checkpoint: after kill -9 in the compaction the series is the uninterrupted run's, bitwise
-    up to the restart and to 1e-12 of p in the five rows after it (test_checkpoints' bound for walls; a servo
-    restarted from rest changes the cell's rates at once)."""
-    run_dir, found = killed_and_resumed_in_compaction(tmp_path / "c", *PERIODIC)
+    measured) is in the checkpoint: after kill -9 in the loaded compaction the series is the uninterrupted run's,
+    bitwise up to the restart, the first row after it to 1e-14 of p and the next four to 1e-9 (chaos: measured
+    9e-16, then 1e-13 to 8e-13 growing; test_checkpoints' reasoning).  A servo restarted from rest changes the cell's
+    rates at once, and the stress with them by orders of magnitude more."""
+    theirs = series(run_of(reference), "compaction")
+    # A restart once the grains carry a tenth of p (before that the cell closes at its largest rate, no servo
+    # law at work, and every stress is 0).
+    loaded = int(theirs.index[(theirs["p"] > 0.1 * PRESSURE).to_numpy()][0])
+    run_dir, found = killed_and_resumed_in_compaction(tmp_path / "c", *PERIODIC, after_step=loaded)
     (restart,) = engine_info(run_dir)["restarts"]
     assert (restart["stage"], restart["step"]) == ("compaction", found["step"])
-    ours, theirs = series(run_dir, "compaction"), series(run_of(reference), "compaction")
+    ours = series(run_dir, "compaction")
     steps = ours.index.to_numpy()
     assert steps[0] < restart["step"] < steps[-1]
     before = steps[steps <= restart["step"]]
@@ -262,6 +267,8 @@ def test_kill_9_mid_compaction_in_the_cell_resumes_the_compaction_where_it_stopp
     )
     after = steps[steps > restart["step"]][:5]
     assert len(after) == 5
-    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
-    print(f"after the restart: {gap.max(axis=1).to_numpy()}")
-    assert gap.to_numpy().max() <= 1e-12, gap
+    gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs() / PRESSURE
+    print(f"restart at step {restart['step']} (p > 0.1 p from {loaded}); after it: {gap.max(axis=1).to_numpy()}")
+    assert (theirs.loc[after, "p"] > 0.1 * PRESSURE).all(), "the servo at work in the rows compared"
+    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.to_numpy().max() <= 1e-9, gap
