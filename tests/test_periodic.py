@@ -130,7 +130,8 @@ def test_the_cell_holds_the_confining_pressure_and_imposes_the_strain_rate(refer
 
 def test_the_cell_runs_what_it_needs_and_its_guards_ran_in_every_stage(reference):
     """No walls: no ForceEngine and no wall functor in the engine list; the run says it used the cell; the guards
-    and the dense series ran in the compaction and in the shear, and the guards once more at each stage's end."""
+    and the dense series ran in the compaction and in the shear, the guards once more at each stage's end, and the
+    runaway check at every controller call."""
     run_dir = run_of(reference)
     info = engine_info(run_dir)
     assert info["boundary"] == "periodic"
@@ -146,6 +147,8 @@ def test_the_cell_runs_what_it_needs_and_its_guards_ran_in_every_stage(reference
         for task in ("guards", "history"):
             assert runs[stage][task] >= 1, (stage, task)
         assert runs[stage]["end_guards"] == 1, stage
+        # The runaway check at every controller call: a call every 10 steps, a row of the series every 50.
+        assert runs[stage]["runaway"] >= 4 * runs[stage]["history"], (stage, runs[stage])
     summary = pd.read_csv(reference / "summary.csv").iloc[0]
     assert summary["boundary"] == "periodic"
 

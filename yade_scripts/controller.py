@@ -15,7 +15,7 @@ import yade
 from checkpointer import CHECKPOINTED_STAGES
 from contract import GUARD_FILE, PROGRESS_FILE, RESUMABLE, UNSTABLE
 from files import write_json_atomic
-from schedule import END_GUARDS
+from schedule import END_GUARDS, RUNAWAY
 
 O = yade.Omega()
 #: The longest the engine waits for YADE's worker to end the step the controller paused in (microseconds, or a
@@ -85,6 +85,7 @@ class Controller:
         checked = due("guards", stage_step)
         self.last_control = (O.iter, forces, checked)
         if not self.boundary.wall_ids:  # a periodic cell: no wall holds a blow-up in
+            self.schedule.count(RUNAWAY)
             self.guard(self.guards.runaway())
         if checked:
             self.guard(self.guards.check(stage, forces))

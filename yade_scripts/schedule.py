@@ -2,11 +2,14 @@
 
 A task (guards, history, compaction check) runs at the first controller call at least its period after
 its previous run, the first time at the stage's first call; ``task_runs`` counts its runs per stage.  The
-end-of-stage guard check (``END_GUARDS``) is counted there too, once per stage that ended normally.
+end-of-stage guard check (``END_GUARDS``) is counted there too, once per stage that ended normally, and a periodic
+cell's runaway check (``RUNAWAY``) at every call.
 """
 
 #: The count, in ``task_runs[stage]``, of the guard checks on a stage's final state.
 END_GUARDS = "end_guards"
+#: The count of a periodic cell's runaway checks (``guards.Guards.runaway``, every controller call there).
+RUNAWAY = "runaway"
 
 
 def stage_periods(params, stage):
