@@ -332,7 +332,11 @@ def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path,
     after = steps[steps > restart["step"]][:5]
     assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
     gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
-    assert gap.to_numpy().max() <= 1e-12, gap  # measured <= 6e-15
+    # As in the shear (assert_resumed_as_uninterrupted): the first row to the order in which reloaded contacts are
+    # summed, the next four to 1e-9 for chaos (measured <= 6e-15 in several runs, then 1.2e-12 in the fifth row of
+    # one on 2026-12-17: the bound had been one machine's draw).
+    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.to_numpy().max() <= 1e-9, gap
     assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
 
