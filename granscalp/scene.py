@@ -119,9 +119,14 @@ def engines(params: dict) -> list[dict]:
     """The engine list, functors included, as data."""
     effects, material = params["effects"], params["material"]
     kn = normal_stiffness(params)
-    walls = params["loading"]["boundary"] == "walls"  # else a periodic cell: no wall functors, no wall forces
+    walls = params["loading"]["boundary"] == "walls"
+
+    def of_walls(*specs: dict) -> list[dict]:
+        """The walls' functors and engines: none in a periodic cell."""
+        return list(specs) if walls else []
+
     if uses_6d_law(effects):
-        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom6D"), _cls("Ig2_Wall_Sphere_ScGeom")]
+        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom6D"), *of_walls(_cls("Ig2_Wall_Sphere_ScGeom"))]
         physics = [
             _cls("Ip2_CohFrictMat_CohFrictMat_CohFrictPhys", setCohesionOnNewContacts=effects["cohesion"] is not None)
         ]
@@ -131,11 +136,10 @@ def engines(params: dict) -> list[dict]:
                 useIncrementalForm=True,
                 always_use_moment_law=effects["rolling_resistance"] is not None,
             ),
-            _cls("Law2_ScGeom_FrictPhys_CundallStrack"),
-        ][: 2 if walls else 1]
-        geoms = geoms[: 2 if walls else 1]
+            *of_walls(_cls("Law2_ScGeom_FrictPhys_CundallStrack")),
+        ]
     else:
-        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom"), _cls("Ig2_Wall_Sphere_ScGeom")][: 2 if walls else 1]
+        geoms = [_cls("Ig2_Sphere_Sphere_ScGeom"), *of_walls(_cls("Ig2_Wall_Sphere_ScGeom"))]
         physics = [
             _cls(
                 "Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys",
@@ -153,7 +157,7 @@ def engines(params: dict) -> list[dict]:
         {
             "class": "InsertionSortCollider",
             "args": {},
-            "functors": [_cls("Bo1_Sphere_Aabb"), _cls("Bo1_Wall_Aabb")][: 2 if walls else 1],
+            "functors": [_cls("Bo1_Sphere_Aabb"), *of_walls(_cls("Bo1_Wall_Aabb"))],
         },
         {"class": "InteractionLoop", "args": {}, "geoms": geoms, "physics": physics, "laws": laws},
     ]
@@ -167,9 +171,7 @@ def engines(params: dict) -> list[dict]:
             )
         )
     # Confining forces on the four walls (left, right, bottom, top), updated by the controller.
-    listing += [
-        _cls("ForceEngine", ids=[wall], force={"vector3": [0.0, 0.0, 0.0]}) for wall in range(4 if walls else 0)
-    ]
+    listing += of_walls(*(_cls("ForceEngine", ids=[wall], force={"vector3": [0.0, 0.0, 0.0]}) for wall in range(4)))
     if effects["gravity"] is not None:
         # mask 4: the grains only (they carry bit 4, the walls do not: walls have no weight).
         listing.append(

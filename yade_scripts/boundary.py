@@ -33,6 +33,14 @@ def contact_force(phys):
     return phys.normalForce + phys.shearForce
 
 
+def grain_stress(volume):
+    """YADE's ``getStress`` over ``volume`` (m^3: W H t) as sxx, syy, sxy (Pa, compression positive): the sum of
+    (normalForce + shearForce) (x) (x1 - x2) over every interaction in C++ (a periodic cell's branch vectors
+    shifted to the image body 2 touches; a wall's position as its centre)."""
+    g = utils.getStress(volume)
+    return -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
+
+
 def boundary_stress(f, width, height, thickness):
     """Boundary stresses sxx, syy (Pa, compression positive) from the forces ``f`` (N) on the left, right, bottom
     and top of a ``width`` x ``height`` box (m) of ``thickness`` (m)."""
@@ -73,9 +81,8 @@ class WallBox:
         self.step_forces = None  # (step, forces): the contact forces of a step whose applied forces changed after
 
     # ----------------------------------------------------------------- walls
-    def build(self, box, material, depth=None):
-        """Append the four walls (ids 0 to 3) at the box ``(x0, x1, y0, y1)`` (m), of material id ``material``
-        (``depth``: unused, the walls are planes)."""
+    def build(self, box, material):
+        """Append the four walls (ids 0 to 3) at the box ``(x0, x1, y0, y1)`` (m), of material id ``material``."""
         x0, x1, y0, y1 = box
         walls = [
             utils.wall(x0, axis=0, sense=1, material=material),
@@ -163,15 +170,13 @@ class WallBox:
     def contact_stress(self):
         """Contact stress over all contacts (Pa, compression positive), as ``granscalp.reduce`` defines it.
 
-        YADE's ``getStress`` sums (normalForce + shearForce) (x) (x1 - x2) over every interaction in C++, with
-        a wall's position as its centre; for grain-wall contacts the lever is then moved from the wall's
-        position to the contact point, over the few wall contacts only.
+        :func:`grain_stress` takes a wall's position as its centre; for grain-wall contacts the lever is then
+        moved from the wall's position to the contact point, over the few wall contacts only.
         """
         O = self.O
         x0, x1, y0, y1 = self.box()
         volume = (x1 - x0) * (y1 - y0) * self.thickness
-        g = utils.getStress(volume)
-        sxx, syy, sxy = -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
+        sxx, syy, sxy = grain_stress(volume)
         cxx = cyy = cxy = 0.0
         for wid in WALLS:
             wall_pos = O.bodies[wid].state.pos

@@ -21,7 +21,7 @@ Grains are bodies 0 on (``first_grain``); there are no wall contacts.
 """
 
 import kinematics
-from boundary import boundary_stress
+from boundary import WallBox, boundary_stress, grain_stress
 from yade.minieigenHP import Matrix3, Vector3
 
 #: The cell's depth out of the plane, in largest diameters.
@@ -74,6 +74,8 @@ class PeriodicCell:
         The servo's largest strain rate (1/s; ``SERVO_INERTIAL_NUMBER``'s).
     control_period : int
         Steps between the servo's calls (``engine.control_period``).
+    depth : float
+        The cell's size out of the plane (m; ``CELL_DEPTH`` largest diameters).
     """
 
     #: Id of the first grain (there are no walls).
@@ -81,30 +83,33 @@ class PeriodicCell:
     #: Bodies that are walls.
     wall_ids = ()
 
-    def __init__(self, state, omega, pressure, thickness, max_rate, control_period):
+    def __init__(self, state, omega, pressure, thickness, max_rate, control_period, depth):
         self.state = state
         self.O = omega
         self.pressure = pressure
         self.thickness = thickness
         self.max_rate = max_rate
         self.control_period = control_period
-        self.gravity = False
+        self.depth = depth
+        self.stress_of_step = None  # (step, stress): the contacts' stress, read once a step
 
     # ----------------------------------------------------------------- the cell
-    def build(self, box, material, depth):
-        """Make the scene periodic, a cell of the box ``(x0, x1, y0, y1)`` (m; x0 = y0 = 0) and ``depth`` (m)
-        out of the plane; ``material`` is unused (no walls)."""
+    def build(self, box, material):
+        """Make the scene periodic, a cell of the box ``(x0, x1, y0, y1)`` (m; x0 = y0 = 0) and ``depth`` out of
+        the plane; ``material`` is None (no walls)."""
         x0, x1, y0, y1 = box
         if x0 != 0.0 or y0 != 0.0:
             raise ValueError("cell: the box must start at the origin, got (%g, %g)" % (x0, y0))
         self.O.periodic = True
-        self.O.cell.setBox(x1, y1, depth)
+        self.O.cell.setBox(x1, y1, self.depth)
 
     def set_mass(self, wall_mass):
         """No walls: nothing to weigh."""
 
     def attach(self, engines, reset=True):
-        """No ForceEngines; ``reset``: the servo starts afresh."""
+        """No ForceEngines; ``reset``: the servo starts afresh.  Called on every scene (re)built or loaded: the
+        stress read before it is another scene's."""
+        self.stress_of_step = None
         if reset:
             self.reset_servo()
 
@@ -142,12 +147,14 @@ class PeriodicCell:
         return self.O.cell.wrap(pos)
 
     def contact_stress(self):
-        """The contacts' stress sxx, syy, sxy (Pa, compression positive): YADE's ``getStress`` over W H t."""
-        from yade import utils
-
-        x0, x1, y0, y1 = self.box()
-        g = utils.getStress((x1 - x0) * (y1 - y0) * self.thickness)
-        return -float(g[0, 0]), -float(g[1, 1]), -0.5 * float(g[0, 1] + g[1, 0])
+        """The contacts' stress sxx, syy, sxy (Pa, compression positive): ``boundary.grain_stress`` over W H t, read
+        once a step (the controller's wall forces, the servo, the dense series and a snapshot of the same step all
+        ask for it, and the contact forces do not change between them)."""
+        kept = self.stress_of_step
+        if kept is None or kept[0] != self.O.iter:
+            x0, x1, y0, y1 = self.box()
+            kept = self.stress_of_step = (self.O.iter, grain_stress((x1 - x0) * (y1 - y0) * self.thickness))
+        return kept[1]
 
     def wall_forces(self):
         """The forces (N) the contacts' stress transmits across the cell's edges (left, right, bottom, top)."""
@@ -163,10 +170,7 @@ class PeriodicCell:
         x0, x1, y0, y1 = self.box()
         return boundary_stress(f, x1 - x0, y1 - y0, self.thickness)
 
-    def axial_strain(self):
-        """Axial strain (compression positive) since :meth:`drive` set the reference height."""
-        x0, x1, y0, y1 = self.box()
-        return (self.state.height0 - (y1 - y0)) / self.state.height0
+    axial_strain = WallBox.axial_strain  # the height's, as between walls
 
     # ----------------------------------------------------------------- control
     def affine_modulus(self):

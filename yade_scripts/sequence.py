@@ -68,11 +68,12 @@ class Biaxial:
         self.state = st = EngineState()
         self.run = st.run
         self.schedule = Schedule(st.schedule, params)
+        self.d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])  # d of I (m)
         if loading["boundary"] == "periodic":
-            d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])
-            servo_rate = kinematics.strain_rate(SERVO_INERTIAL_NUMBER, d_inertial, rho, self.pressure)
+            servo_rate = kinematics.strain_rate(SERVO_INERTIAL_NUMBER, self.d_inertial, rho, self.pressure)
             period = int(params["engine"]["control_period"])
-            self.boundary = PeriodicCell(st.boundary, O, self.pressure, self.thickness, servo_rate, period)
+            depth = CELL_DEPTH * float(2.0 * self.radii.max())
+            self.boundary = PeriodicCell(st.boundary, O, self.pressure, self.thickness, servo_rate, period, depth)
         else:
             self.boundary = WallBox(st.boundary, O, self.pressure, self.thickness, gravity)
         self.drive = WallDrive(
@@ -117,7 +118,7 @@ class Biaxial:
         grain_mat = O.materials.append(assembly.instantiate(scene["materials"]["grains"], label="grains"))
         walls = scene["materials"].get("walls")  # none in a periodic cell
         wall_mat = O.materials.append(assembly.instantiate(walls, label="walls")) if walls else None
-        self.boundary.build(box, wall_mat, CELL_DEPTH * float(2.0 * self.radii.max()))
+        self.boundary.build(box, wall_mat)
         O.bodies.append(assembly.grains(self.radii, centres, grain_mat, density, self.thickness))
         masses = density * np.pi * self.radii**2 * self.thickness
         x0, x1, y0, y1 = box
@@ -164,8 +165,7 @@ class Biaxial:
         self.ctl.begin_stage("shear")
         loading = self.p["loading"]
         rho = float(self.p["sample"]["density"])
-        d_inertial = kinematics.inertial_diameter(2.0 * self.radii, loading["inertial_diameter"])
-        self.run.strain_rate = kinematics.strain_rate(loading["inertial_number"], d_inertial, rho, self.pressure)
+        self.run.strain_rate = kinematics.strain_rate(loading["inertial_number"], self.d_inertial, rho, self.pressure)
         velocity = self.boundary.drive(self.run.strain_rate)
         self.drive.start(velocity, self.run.strain_rate)
         self.state.recorder.next_export = float(loading["export_interval"])
