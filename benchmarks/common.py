@@ -159,15 +159,13 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
     return [shear_row(run) for run in run_config(raw, folder).runs]
 
 
-def bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) -> dict:
-    """A bare YADE shear (benchmarks/bare_shear.py) on the packing of ``run_dir``: its JSON (steps, seconds,
-    threads; with ``timing``, each engine's nanoseconds and share) and the foreign cores meanwhile."""
+def yade_script(name: str, args: list[str], threads: int = 1) -> dict:
+    """Run ``benchmarks/<name>`` by YADE's interpreter (double build) with ``threads`` OpenMP threads, the
+    module path first among its ``args``: the JSON of its last line and the foreign cores meanwhile."""
     build = engine.find_build("double")
-    script = Path(__file__).with_name("bare_shear.py")
     clock = _cpu_clock()
     done = subprocess.run(
-        [build.interpreter, str(script), build.module_path, str(run_dir.resolve()), str(steps)]
-        + (["timing"] if timing else []),
+        [build.interpreter, str(Path(__file__).with_name(name)), build.module_path, *args],
         capture_output=True,
         text=True,
         check=True,
@@ -175,6 +173,12 @@ def bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) 
         | {"OMP_NUM_THREADS": str(threads)},
     )
     return {**json.loads(done.stdout.strip().splitlines()[-1]), "foreign_cores": foreign_cores(clock)}
+
+
+def bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) -> dict:
+    """A bare YADE shear (benchmarks/bare_shear.py) on the packing of ``run_dir``: its JSON (steps, seconds,
+    threads; with ``timing``, each engine's nanoseconds and share) and the foreign cores meanwhile."""
+    return yade_script("bare_shear.py", [str(run_dir.resolve()), str(steps)] + (["timing"] if timing else []), threads)
 
 
 def bare(run_dir: Path, steps: int) -> tuple[float, float]:

@@ -21,6 +21,7 @@ from .common import BASE, OUT, write_table
 from .drive import drive
 from .effects import effects
 from .jobs import jobs
+from .locality import locality
 from .overhead import overhead, overhead_10k
 from .precision import precision
 from .reduction import reduction
@@ -45,6 +46,7 @@ BENCHMARKS = {
     "effects": effects,
     "drive": drive,
     "cell": cell,
+    "locality": locality,
     "reuse": reuse,
     "reduction": reduction,
     "series": series,
@@ -70,6 +72,7 @@ SCENES = {
     "jobs": "4 runs of 600 disks, 4 % axial strain",
     "drive": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the absorbing walls on one packing",
     "cell": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the periodic cell, each its packing",
+    "locality": "a 1,000-disk periodic packing (s = 0.5) tiled to 1,000-64,000 disks, ids random or along x",
 }
 
 

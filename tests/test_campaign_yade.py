@@ -87,6 +87,10 @@ def test_disks_have_2d_mass_and_sizes_follow_the_psd(tiny_campaign):
         d = np.sort(np.array(params["diameters"]))
         snap = store.read_snapshot_h5(run_dir / "result.h5", "0000")
         np.testing.assert_allclose(np.sort(2 * snap["bodies"]["r"].to_numpy()), d)
+        # The grains were given ids along x (placement.spatial_order); the compaction moves them only so far.
+        rank = snap["bodies"].sort_values("id")["x"].rank().to_numpy()
+        spearman = np.corrcoef(rank, np.arange(rank.size))[0, 1]
+        assert spearman > 0.9, spearman
         assert attrs["summary"]["psd_fit_error"] < 0.05
         assert attrs["yade_version"] == "2023.02a"
         assert attrs["yade_precision"] == "PrecisionDouble"

@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from granscalp.yade_scripts import contract, guards, run_state, schedule, steady, stop_rule
-from granscalp.yade_scripts.placement import place_disks
+from granscalp.yade_scripts.placement import place_disks, spatial_order
 
 from granscalp import config, engine
 
@@ -224,8 +224,10 @@ def _scene(dt=1e-6, extent=((0.0, 0.0), (1.0, 1.0)), kinetic=0.0, overlap=0.0, s
     return omega, utils, boundary
 
 
-def _guards(**scene):
+def _guards(cell=False, **scene):
     omega, utils, boundary = _scene(**scene)
+    if cell:  # a periodic cell: no wall, grains from body 0
+        boundary.wall_ids, boundary.first_grain = (), 0
     state = run_state.GuardState()
     return state, guards.Guards(state, GUARDS, 1.0e4, 1.0, 1e-6, 0.01, 1e6, omega, utils, boundary)
 
@@ -253,6 +255,20 @@ def test_each_guard_trips_past_its_threshold(scene, name):
     found = _guards(**scene)[1].check("compaction", FORCES)
     assert found is not None
     assert found[0] == name, found
+
+
+def test_a_cell_s_runaway_is_caught_by_every_check_and_only_in_a_cell():
+    """Grains spread over more than RUNAWAY_CELLS cells: the call-by-call check, the periodic check and the
+    stage's final check each catch it in a cell; with walls the same spread is a particle outside the box."""
+    far = ((0.0, 0.0), (1.5 * guards.RUNAWAY_CELLS, 1.0))
+    near = ((-0.5, 0.0), (0.9 * guards.RUNAWAY_CELLS, 1.0))  # outside the cell, within the spread allowed
+    for stage in ("compaction", "shear"):
+        g = _guards(cell=True, extent=far)[1]
+        assert g.runaway()[0] == "non_finite"
+        assert g.check(stage, FORCES)[0] == "non_finite"
+        assert g.check(stage, FORCES, final=True, checks=3)[0] == "non_finite"
+        assert _guards(cell=True, extent=near)[1].check(stage, FORCES, final=True, checks=3) is None
+        assert _guards(extent=far)[1].check(stage, FORCES)[0] == "particle_outside"
 
 
 def test_the_kinetic_guard_counts_the_stored_elastic_energy():
@@ -311,6 +327,14 @@ def test_placement_is_seeded_and_leaves_no_overlap():
     gap = np.hypot(*(a[:, None, :] - a[None, :, :]).transpose(2, 0, 1)) - (radii[:, None] + radii[None, :])
     np.fill_diagonal(gap, 1.0)
     assert (gap >= 0).all()
+
+
+def test_the_ids_follow_x_and_keep_every_disk():
+    radii = np.random.default_rng(0).uniform(0.5e-3, 1.0e-3, 300)
+    centres, _ = place_disks(radii, 0.5, 1.0, np.random.default_rng(1))
+    order = spatial_order(centres)
+    assert sorted(order) == list(range(radii.size))
+    assert (np.diff(centres[order, 0]) >= 0).all()
 
 
 def test_every_engine_file_is_copied_and_hashed():

@@ -62,14 +62,17 @@ def test_contacts_with_history_are_kept_as_loaded(tmp_path):
     grains = snap["contacts"][snap["contacts"]["wall"] == 0]
     assert np.abs(grains["ft"]).sum() / np.abs(grains["fn"]).sum() > 0.02
     # The first row of shear, one step after the load, is the stress of those contacts with their tangential
-    # forces (2e-5 p apart on sxx and sxy, measured), not of their normal forces alone (1.2e-3 and 1.6e-3 p).
-    # syy is left out: the driven walls start at that step.
+    # forces, not of their normal forces alone.  syy is left out: the driven walls start at that step.  The one
+    # step moves sxx and sxy by up to 4.7e-4 p (six seeds: 1.6e-6 to 4.7e-4 p), the tangential forces account
+    # for 6e-4 to 5.9e-3 p, so the test is the distance over (sxx, sxy): the first row's to the stress with
+    # them over its distance to the stress without them, measured 0.003-0.19 over the six seeds (the old
+    # bound, 1e-4 p on each, was one seed's draw: 2e-5 p; with ids along x that seed gives 1.1e-4 p).
     with_ft = reduce.snapshot_row(snap)
     normal = snap["contacts"].assign(
         fx=snap["contacts"]["fn"] * snap["contacts"]["nx"], fy=snap["contacts"]["fn"] * snap["contacts"]["ny"], ft=0.0
     )
     without_ft = reduce.snapshot_row({**snap, "contacts": normal})
     first = _shear_rows(run_dir).iloc[0]
-    for column in ("sxx", "sxy"):
-        assert abs(first[column] - with_ft[column]) < 1e-4 * with_ft["p"], column
-        assert abs(first[column] - without_ft[column]) > 5e-4 * with_ft["p"], column
+    near = np.hypot(*(first[c] - with_ft[c] for c in ("sxx", "sxy")))
+    far = np.hypot(*(first[c] - without_ft[c] for c in ("sxx", "sxy")))
+    assert near < 0.5 * far, (near / with_ft["p"], far / with_ft["p"])

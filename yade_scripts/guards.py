@@ -105,6 +105,10 @@ class Guards:
             return "non_finite", dict(
                 grain_extent=extent, box=[x0, x1, y0, y1], kinetic_energy=kinetic, wall_forces=forces
             )
+        if not self.boundary.wall_ids:  # a cell: the runaway check here too, so a stage's end runs it
+            found = self.runaway(extent, kinetic)
+            if found:
+                return found
         # A periodic cell (no walls) holds every grain: nothing is outside it.
         outside = max(x0 - extent[0], extent[2] - x1, y0 - extent[1], extent[3] - y1) if self.boundary.wall_ids else 0.0
         if outside > float(g["outside_tolerance"]) * self.d_min:
@@ -128,16 +132,18 @@ class Guards:
             return self.check_lateral_stress(forces, final, checks + (0 if repeat else 1), repeat)
         return None
 
-    def runaway(self):
+    def runaway(self, extent=None, kinetic=None):
         """A periodic cell's blow-up, between the periodic checks: ``non_finite`` once the grains' extent or kinetic
         energy is not finite or the extent spans more than ``RUNAWAY_CELLS`` cells, or None.  No wall holds a grain
         in a cell, and YADE's collider can hang on grains flung across many periods before the next periodic check
         (seen: a forced blow-up stuck in step 61 for minutes), so the controller runs this at every call there
-        (YADE's reductions, C++)."""
+        (YADE's reductions, C++); :meth:`check` runs it too (given the extent, m, and kinetic energy, J, it read),
+        so the check of a stage's final state does."""
         x0, x1, y0, y1 = self.boundary.box()
-        lo, hi = self.utils.aabbExtrema()
-        extent = [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])]
-        kinetic = float(self.utils.kineticEnergy())
+        if extent is None:
+            lo, hi = self.utils.aabbExtrema()
+            extent = [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])]
+            kinetic = float(self.utils.kineticEnergy())
         finite = all(math.isfinite(v) for v in extent + [kinetic])
         if finite and max((extent[2] - extent[0]) / (x1 - x0), (extent[3] - extent[1]) / (y1 - y0)) <= RUNAWAY_CELLS:
             return None

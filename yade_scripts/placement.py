@@ -49,3 +49,11 @@ def place_disks(radii, solid_fraction, aspect, rng):
                 "lower sample.initial_solid_fraction" % (count, radii.size, solid_fraction)
             )
     return centres, (0.0, width, 0.0, height)
+
+
+def spatial_order(centres):
+    """The order of the disks along x (YADE's collider sorts along x first): ids given in it put neighbours
+    near each other in memory.  Measured on a seamless tiled cell (BENCHMARKS.md, ``benchmarks.run
+    locality``): 1.4-1.5x the shear's particle-step rate at 64,000 disks over a random order, none at
+    16,000 or fewer.  Returns the permutation (a stable argsort of the x of ``centres``, m)."""
+    return np.argsort(np.asarray(centres)[:, 0], kind="stable")

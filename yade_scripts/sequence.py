@@ -24,7 +24,7 @@ from drive import WallDrive
 from files import write_json_atomic
 from guards import Guards
 from packing import Packing
-from placement import place_disks
+from placement import place_disks, spatial_order
 from recorder import Recorder
 from run_state import EngineState
 from schedule import Schedule
@@ -119,7 +119,8 @@ class Biaxial:
         walls = scene["materials"].get("walls")  # none in a periodic cell
         wall_mat = O.materials.append(assembly.instantiate(walls, label="walls")) if walls else None
         self.boundary.build(box, wall_mat)
-        O.bodies.append(assembly.grains(self.radii, centres, grain_mat, density, self.thickness))
+        order = spatial_order(centres)  # ids along x: neighbours near in memory (large samples run faster)
+        O.bodies.append(assembly.grains(self.radii[order], centres[order], grain_mat, density, self.thickness))
         masses = density * np.pi * self.radii**2 * self.thickness
         x0, x1, y0, y1 = box
         d_mean = float(2.0 * self.radii.mean())
