@@ -90,6 +90,10 @@ def table(*folders: Path) -> pd.DataFrame:
     )
 
 
+#: The quantities whose seed-by-seed differences ``main`` prints (the README's bias tables).
+DIFFERENCES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "wave_band_amplitude", "stress_gap_rms")
+
+
 def differences(frame: pd.DataFrame, column: str = "qp_star") -> pd.DataFrame:
     """Each boundary's ``column`` against the paper's walls (impulsive start, no absorber), seed by seed: per size
     and boundary, the mean difference, its seed-to-seed sd and the 95 % interval t_{0.975, n-1} sd / sqrt(n)
@@ -132,7 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     with pd.option_context("display.width", 250, "display.max_columns", None):
         print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         print()
-        print(differences(frame).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        for column in DIFFERENCES:
+            print()
+            print(differences(frame, column).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return 0
 
 
