@@ -174,6 +174,7 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
         f"at the rates of {calibration['source']} "
         f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"
     )
+    click.echo(f"machine: {preview.machine['text']}")
     if cfg.sweep.target_ci is not None:
         click.echo(
             f"sweep.target_ci {cfg.sweep.target_ci:g}: points above it after these runs get more seeds "

@@ -57,6 +57,7 @@ SCRIPT_FILES = (
     "contract.py",
     "checkpoint.py",
     "kinematics.py",
+    "probe.py",
 )
 
 

@@ -15,6 +15,8 @@ import json
 import math
 import os
 import platform
+import statistics
+import subprocess
 import time
 from pathlib import Path
 
@@ -44,6 +46,88 @@ def load_calibration() -> dict:
     return data
 
 
+#: A probe rate within this factor of the calibration's is the same kind of machine: on one machine the probe's
+#: medians of three ranged 1.85-2.38e6 (quiet and with both cores busy), 0.78-1.0 of each other.
+PROBE_TOLERANCE = 1.5
+BOOT_ID = Path("/proc/sys/kernel/random/boot_id")
+
+
+def boot_id() -> str:
+    """This boot's id (Linux; '' elsewhere): a calibration written in this boot was measured on this machine."""
+    return BOOT_ID.read_text().strip() if BOOT_ID.is_file() else ""
+
+
+def probe(repeats: int = 3) -> float:
+    """This machine's rate on the fixed probe scene (``yade_scripts/probe.py``, one thread), particle-steps/s: the
+    median of ``repeats`` runs in one engine process each."""
+    from . import engine
+
+    build = engine.find_build("double")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    rates = []
+    for _ in range(repeats):
+        done = subprocess.run(
+            [build.interpreter, str(engine.SCRIPT_DIR / "probe.py"), build.module_path],
+            capture_output=True,
+            text=True,
+            env=env | {"OMP_NUM_THREADS": "1"},
+        )
+        if done.returncode != 0:
+            tail = done.stderr[-300:]
+            raise EngineError(f"machine probe: expected its rate, got exit code {done.returncode}: {tail}")
+        rates.append(json.loads(done.stdout.strip().splitlines()[-1])["particle_steps_per_s"])
+    return float(statistics.median(rates))
+
+
+def probe_path() -> Path:
+    """Where this boot's probe rate is kept, so that a dry run probes once a boot."""
+    return Path.home() / ".cache" / "granscalp" / "probe.json"
+
+
+def probe_of_this_boot() -> float:
+    """This machine's probe rate (particle-steps/s), measured once a boot and kept in :func:`probe_path`."""
+    from .state import write_atomic
+
+    path, boot = probe_path(), boot_id()
+    if path.is_file():
+        kept = json.loads(path.read_text())
+        if boot and kept.get("boot_id") == boot:
+            return float(kept["probe_particle_steps_per_s"])
+    rate_ = probe()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps({"boot_id": boot, "probe_particle_steps_per_s": rate_}))
+    return rate_
+
+
+def machine_check(calibration: dict) -> dict:
+    """Whether ``calibration`` was measured on this machine: ``same`` (True, False, or None when it cannot be told),
+    ``ratio`` (this machine's probe rate over the calibration's; the estimate divides by it when the machine is
+    another) and one sentence for the dry run.
+
+    A calibration written in this boot is this machine's.  Otherwise the probe (a few seconds, once a boot)
+    is compared with the probe rate the calibration recorded; beyond ``PROBE_TOLERANCE`` it is another machine.
+    """
+    if calibration.get("boot_id") and calibration["boot_id"] == boot_id():
+        return {"same": True, "ratio": 1.0, "text": "calibration measured on this machine (this boot)"}
+    reference = calibration.get("probe_particle_steps_per_s")
+    if not reference:
+        return {
+            "same": None,
+            "ratio": 1.0,
+            "text": "calibration without a machine probe: cannot tell whether it is this machine's; "
+            "`granscalp calibrate` measures this one",
+        }
+    ratio = probe_of_this_boot() / float(reference)
+    if 1.0 / PROBE_TOLERANCE <= ratio <= PROBE_TOLERANCE:
+        return {"same": True, "ratio": 1.0, "text": f"this machine runs the probe at {ratio:.2f}x the calibration's"}
+    return {
+        "same": False,
+        "ratio": ratio,
+        "text": f"FOREIGN calibration: this machine runs the probe at {ratio:.2f}x the calibration's machine, so "
+        f"the estimate is scaled by 1/{ratio:.2f}; `granscalp calibrate` measures this machine",
+    }
+
+
 def shear_steps(params: dict, diameters: np.ndarray) -> float:
     """Steps of the shear stage of a run (its parameters, its sampled diameters in m)."""
     sample, loading, engine = params["sample"], params["loading"], params["engine"]
@@ -68,10 +152,10 @@ def rate(n_particles: int, calibration: dict) -> float:
     return float(np.exp(np.interp(math.log(n_particles), n, r)))
 
 
-def shear_core_hours(params: dict, diameters: np.ndarray, calibration: dict) -> float:
-    """Estimated core-hours of a run's shear stage."""
+def shear_core_hours(params: dict, diameters: np.ndarray, calibration: dict, speed: float = 1.0) -> float:
+    """Estimated core-hours of a run's shear stage, on a machine ``speed`` times the calibration's."""
     n = len(diameters)
-    return n * shear_steps(params, diameters) / rate(n, calibration) / 3600.0
+    return n * shear_steps(params, diameters) / (speed * rate(n, calibration)) / 3600.0
 
 
 def measured_point(engine_info: dict, n_particles: int) -> dict:
@@ -83,12 +167,14 @@ def measured_point(engine_info: dict, n_particles: int) -> dict:
 
 
 def write_calibration(points: list[dict]) -> Path:
-    """Write a calibration (the measured points, the machine, the date) atomically; return its path."""
+    """Write a calibration (the measured points, the machine, the date, this boot's id and the machine probe's
+    rate, measured now) atomically; return its path."""
     from .state import write_atomic
 
     path = calibration_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"machine": platform.node(), "measured": time.strftime("%Y-%m-%d %H:%M"), "points": points}
+    data.update(boot_id=boot_id(), probe_particle_steps_per_s=probe())
     write_atomic(path, json.dumps(data, indent=1))
     return path
 

@@ -323,6 +323,8 @@ class Preview:
     rows: list[dict] = field(default_factory=list)
     #: The rates the estimate used (``estimate.load_calibration``).
     calibration: dict = field(default_factory=dict)
+    #: Whether it is this machine's (``estimate.machine_check``).
+    machine: dict = field(default_factory=dict)
     #: The backend's text blocks (:meth:`Backend.preview`).
     backend_text: list[str] = field(default_factory=list)
 
@@ -344,6 +346,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     _refuse_file(folder)
     current = plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder))
     calibration = estimate.load_calibration()
+    machine = estimate.machine_check(calibration)
     rows = []
     for r in current.runs:
         diameters = campaign.diameters_for(r.params)
@@ -355,9 +358,15 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
                 "action": current.action(r.run_id),
                 "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
                 "shear_steps": estimate.shear_steps(r.params, diameters),
-                "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration),
+                "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),
             }
         )
     return Preview(
-        folder, n_runs, current, rows=rows, calibration=calibration, backend_text=backend.preview(folder, current)
+        folder,
+        n_runs,
+        current,
+        rows=rows,
+        calibration=calibration,
+        machine=machine,
+        backend_text=backend.preview(folder, current),
     )

@@ -60,3 +60,75 @@ def test_calibrate_writes_the_rates_the_dry_run_then_uses(tmp_path, monkeypatch,
     assert dry.exit_code == 0, dry.output
     assert f"at the rates of {target}" in dry.output
     assert "shear_core_h" in dry.output
+    # It records this boot and the machine probe: its own dry runs know it for this machine's.
+    assert data["boot_id"] == estimate.boot_id()
+    assert data["probe_particle_steps_per_s"] > 1e4
+    assert "machine: calibration measured on this machine (this boot)" in dry.output
+
+
+# ------------------------------------------------------------------ estimates that know the machine
+def _check(monkeypatch, calibration, here=2.0e6, boot="boot-b"):
+    monkeypatch.setattr(estimate, "boot_id", lambda: boot)
+    monkeypatch.setattr(estimate, "probe_of_this_boot", lambda: here)
+    return estimate.machine_check(calibration)
+
+
+def test_a_calibration_of_this_boot_is_this_machine_s_without_a_probe(monkeypatch):
+    def no_probe():
+        raise AssertionError("a calibration of this boot needs no probe")
+
+    monkeypatch.setattr(estimate, "boot_id", lambda: "boot-a")
+    monkeypatch.setattr(estimate, "probe_of_this_boot", no_probe)
+    found = estimate.machine_check({"boot_id": "boot-a", "probe_particle_steps_per_s": 1.0})
+    assert found["same"] is True
+    assert found["ratio"] == 1.0
+
+
+def test_another_machine_is_told_by_its_probe_and_its_estimate_scaled(monkeypatch):
+    calibration = {"boot_id": "boot-a", "probe_particle_steps_per_s": 2.0e6}
+    near = _check(monkeypatch, calibration, here=1.5e6)  # within PROBE_TOLERANCE: the same kind of machine
+    assert near["same"] is True
+    assert near["ratio"] == 1.0
+    slow = _check(monkeypatch, calibration, here=0.4e6)  # a machine 5x slower, as a user found one
+    assert slow["same"] is False
+    assert slow["ratio"] == pytest.approx(0.2)
+    assert "FOREIGN" in slow["text"]
+    assert "granscalp calibrate" in slow["text"]
+    unknown = _check(monkeypatch, {"points": []})
+    assert unknown["same"] is None
+    assert "granscalp calibrate" in unknown["text"]
+    calibration["points"] = [{"n_particles": 1000, "particle_steps_per_s": 1e6}]
+    monkeypatch.setattr(estimate, "shear_steps", lambda params, diameters: 3.6e6)
+    d = np.full(1000, 1e-3)
+    assert estimate.shear_core_hours({}, d, calibration) == pytest.approx(1.0)  # 1000 x 3.6e6 / 1e6 s
+    assert estimate.shear_core_hours({}, d, calibration, slow["ratio"]) == pytest.approx(5.0)
+
+
+def test_the_shipped_calibration_has_its_machine_s_probe():
+    data = json.loads(estimate.DEFAULT.read_text())
+    assert data["probe_particle_steps_per_s"] > 0
+    assert "boot_id" not in data, "a shipped calibration must be probed on every machine, its own included"
+
+
+@pytest.mark.slow
+def test_the_dry_run_says_when_its_calibration_is_another_machine_s(tmp_path, monkeypatch, yade_available):
+    """The real probe: a calibration whose probe ran 5x faster than this machine's is called foreign and its
+    estimate is 5x that of the same calibration recorded at this machine's probe rate."""
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # this boot's probe measured afresh, kept there
+    here = estimate.probe_of_this_boot()
+    assert here > 1e4
+    assert estimate.probe_path().is_file()
+    assert estimate.probe_of_this_boot() == here
+    hours = {}
+    for name, factor in (("same", 1.0), ("fast", 5.0)):
+        target = tmp_path / f"{name}.json"
+        points = [{"n_particles": 1000, "particle_steps_per_s": 2e6}]
+        target.write_text(json.dumps({"points": points, "probe_particle_steps_per_s": factor * here}))
+        monkeypatch.setenv("GRANSCALP_CALIBRATION", str(target))
+        dry = invoke("sweep", str(TINY), "--out", str(tmp_path / "c"), "--dry-run")
+        assert dry.exit_code == 0, dry.output
+        line = next(x for x in dry.output.splitlines() if x.startswith("estimate:"))
+        hours[name] = float(line.split()[1])
+        machine = next(x for x in dry.output.splitlines() if x.startswith("machine:"))
+        assert ("FOREIGN" in machine) == (name == "fast"), machine
+    assert hours["fast"] / hours["same"] == pytest.approx(5.0, rel=0.02)  # this machine is 5x slower
