@@ -117,7 +117,10 @@ def machine_check(calibration: dict) -> dict:
             "text": "calibration without a machine probe: cannot tell whether it is this machine's; "
             "`granscalp calibrate` measures this one",
         }
-    ratio = probe_of_this_boot() / float(reference)
+    try:
+        ratio = probe_of_this_boot() / float(reference)
+    except EngineError as exc:  # e.g. a login node without YADE: the estimate stands, unverified
+        return {"same": None, "ratio": 1.0, "text": f"cannot probe this machine ({exc}); the estimate is unverified"}
     if 1.0 / PROBE_TOLERANCE <= ratio <= PROBE_TOLERANCE:
         return {"same": True, "ratio": 1.0, "text": f"this machine runs the probe at {ratio:.2f}x the calibration's"}
     return {

@@ -104,6 +104,19 @@ def test_another_machine_is_told_by_its_probe_and_its_estimate_scaled(monkeypatc
     assert estimate.shear_core_hours({}, d, calibration, slow["ratio"]) == pytest.approx(5.0)
 
 
+def test_a_machine_that_cannot_probe_keeps_its_estimate_and_says_why(monkeypatch):
+    def missing():
+        raise estimate.EngineError("engine.build: expected YADE's 'yade' on PATH, got none")
+
+    monkeypatch.setattr(estimate, "boot_id", lambda: "boot-b")
+    monkeypatch.setattr(estimate, "probe_of_this_boot", missing)
+    found = estimate.machine_check({"boot_id": "boot-a", "probe_particle_steps_per_s": 2.0e6})
+    assert found["same"] is None
+    assert found["ratio"] == 1.0
+    assert "cannot probe this machine" in found["text"]
+    assert "yade" in found["text"]
+
+
 def test_the_shipped_calibration_has_its_machine_s_probe():
     data = json.loads(estimate.DEFAULT.read_text())
     assert data["probe_particle_steps_per_s"] > 0
