@@ -3,10 +3,8 @@ foreign-cores measure, the bare YADE loop, and the table each benchmark prints a
 
 from __future__ import annotations
 
-import json
 import os
 import resource
-import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -160,19 +158,11 @@ def run_sequentially(raw: dict, folder: Path) -> list[dict]:
 
 
 def yade_script(name: str, args: list[str], threads: int = 1) -> dict:
-    """Run ``benchmarks/<name>`` by YADE's interpreter (double build) with ``threads`` OpenMP threads, the
-    module path first among its ``args``: the JSON of its last line and the foreign cores meanwhile."""
-    build = engine.find_build("double")
+    """Run ``benchmarks/<name>`` by YADE's interpreter (``engine.run_json``: the module path first, then ``args``)
+    with ``threads`` OpenMP threads: the JSON it prints last and the foreign cores meanwhile."""
     clock = _cpu_clock()
-    done = subprocess.run(
-        [build.interpreter, str(Path(__file__).with_name(name)), build.module_path, *args],
-        capture_output=True,
-        text=True,
-        check=True,
-        env={k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
-        | {"OMP_NUM_THREADS": str(threads)},
-    )
-    return {**json.loads(done.stdout.strip().splitlines()[-1]), "foreign_cores": foreign_cores(clock)}
+    result = engine.run_json(Path(__file__).with_name(name), args, threads)
+    return {**result, "foreign_cores": foreign_cores(clock)}
 
 
 def bare_run(run_dir: Path, steps: int, threads: int = 1, timing: bool = False) -> dict:

@@ -137,15 +137,29 @@ def prepare(run_dir: Path, engine_input: dict, build: Build) -> list[str]:
     return command
 
 
+def engine_env(threads: int) -> dict:
+    """The environment of a process run by YADE's interpreter: this one's without the host's Python paths (YADE's
+    Python is the system's, not this virtual environment's), with ``threads`` OpenMP threads and no bytecode
+    written beside the scripts."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    return env | {"OMP_NUM_THREADS": str(threads), "PYTHONDONTWRITEBYTECODE": "1"}
+
+
+def run_json(script: Path, args: list[str], threads: int = 1) -> dict:
+    """Run ``script`` by YADE's interpreter (double build) with the module path first among its ``args`` and
+    ``threads`` OpenMP threads; the JSON it prints last.  An EngineError with its stderr's tail if it fails."""
+    build = find_build("double")
+    command = [build.interpreter, str(script), build.module_path, *args]
+    done = subprocess.run(command, capture_output=True, text=True, env=engine_env(threads))
+    if done.returncode != 0:
+        raise EngineError(f"{script.name}: expected its JSON, got exit code {done.returncode}: {done.stderr[-300:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def start(run_dir: Path, command: list[str], threads: int) -> subprocess.Popen:
     """Start the engine process in ``run_dir`` with ``threads`` OpenMP threads (``engine.threads``), output to
     ``engine.log``."""
-    env = dict(
-        os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1", GRANSCALP_PARENT_PID=str(os.getpid())
-    )
-    env.pop("PYTHONPATH", None)
-    env.pop("PYTHONHOME", None)
-    env.pop("VIRTUAL_ENV", None)
+    env = engine_env(threads) | {"GRANSCALP_PARENT_PID": str(os.getpid())}
     log = open(run_dir / contract.LOG_FILE, "wb")
     try:
         return subprocess.Popen(

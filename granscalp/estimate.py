@@ -16,7 +16,6 @@ import math
 import os
 import platform
 import statistics
-import subprocess
 import time
 from pathlib import Path
 
@@ -62,20 +61,8 @@ def probe(repeats: int = 3) -> float:
     median of ``repeats`` runs in one engine process each."""
     from . import engine
 
-    build = engine.find_build("double")
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
-    rates = []
-    for _ in range(repeats):
-        done = subprocess.run(
-            [build.interpreter, str(engine.SCRIPT_DIR / "probe.py"), build.module_path],
-            capture_output=True,
-            text=True,
-            env=env | {"OMP_NUM_THREADS": "1"},
-        )
-        if done.returncode != 0:
-            tail = done.stderr[-300:]
-            raise EngineError(f"machine probe: expected its rate, got exit code {done.returncode}: {tail}")
-        rates.append(json.loads(done.stdout.strip().splitlines()[-1])["particle_steps_per_s"])
+    script = engine.SCRIPT_DIR / "probe.py"
+    rates = [engine.run_json(script, [])["particle_steps_per_s"] for _ in range(repeats)]
     return float(statistics.median(rates))
 
 
