@@ -7,7 +7,7 @@ Reads campaigns of ``configs/quasistatic.yaml``'s kind (runs that differ in size
 the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
 95 % interval, peak, phi, z, a_c, a_ln).  Usage::
 
-    python -m benchmarks.quasistatic runs/quasistatic [more campaigns ...] [--csv out.csv]
+    python -m benchmarks.quasistatic runs/quasistatic [more campaigns ...] [--csv out.csv] [--reference ramp/0.4]
 """
 
 from __future__ import annotations
@@ -30,6 +30,8 @@ COLUMNS = [
     "start",
     "absorber",
     "memory",
+    "kappa",
+    "inertial_number",
     "wave_amplitude",
     "wave_band_amplitude",
     "start_gap_rms",
@@ -70,6 +72,8 @@ def run_row(run_dir: Path) -> dict:
         "start": params["loading"]["start"],
         "absorber": params["loading"]["absorber"],
         "memory": params["loading"]["absorber_memory"],
+        "kappa": params["material"]["stiffness_level"],
+        "inertial_number": params["loading"]["inertial_number"],
         **{k: out.get(k) for k in COLUMNS if k in out},
         "lateral_gap": out["lateral_stress"] / pressure - 1.0,
         "period_measured_steps": out["wave_period_steps"],
@@ -84,32 +88,45 @@ def table(*folders: Path) -> pd.DataFrame:
     """Every completed run of the campaigns ``folders``, by size, boundary, start and absorber."""
     rows = [run_row(p.parent) for folder in folders for p in sorted(Path(folder).glob("*/result.h5"))]
     frame = pd.DataFrame(rows, columns=COLUMNS)
-    order = ["n", "boundary", "start", "absorber", "memory", "seed"]
-    return frame.sort_values(order, ascending=[True, False, True, True, True, True], na_position="first").reset_index(
-        drop=True
-    )
+    order = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "seed"]
+    ascending = [True, False, True, True, True, True, False, True]
+    return frame.sort_values(order, ascending=ascending, na_position="first").reset_index(drop=True)
 
 
 #: The quantities whose seed-by-seed differences ``main`` prints (the README's bias tables).
 DIFFERENCES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "wave_band_amplitude", "stress_gap_rms")
 
 
-def differences(frame: pd.DataFrame, column: str = "qp_star") -> pd.DataFrame:
-    """Each boundary's ``column`` against the paper's walls (impulsive start, no absorber), seed by seed: per size
-    and boundary, the mean difference, its seed-to-seed sd and the 95 % interval t_{0.975, n-1} sd / sqrt(n)
-    (``points.t95``).  Walls of a seed share its packing (the start and the absorber are shear-only); a periodic
-    cell's seed has the same disks, compacted in the cell."""
-    rows = []
+#: The demo's numerical settings (``material.stiffness_level``, ``loading.inertial_number``): a run at others says so
+#: in its setting's name.
+NUMERICS = {"kappa": 1.0e4, "inertial_number": 1.0e-3}
+
+
+def setting(frame: pd.DataFrame) -> pd.Series:
+    """Each run's setting, named as in the README's tables: ``start/absorber`` for walls (``impulsive/none`` the
+    paper's; ``/memory m`` where the absorber's memory is not 2), ``periodic`` for the cell, then ``kappa k`` and
+    ``I i`` where they are not the demo's."""
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
     key = key.where(frame["boundary"] == "walls", frame["boundary"])
-    frame = frame.assign(boundary=key)
+    key = key + frame["kappa"].map(lambda k: "" if k == NUMERICS["kappa"] else f"/kappa {k:g}")
+    return key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")
+
+
+def differences(frame: pd.DataFrame, column: str = "qp_star", reference: str = "impulsive/none") -> pd.DataFrame:
+    """Each setting's ``column`` against the ``reference`` setting (:func:`setting`; by default the paper's walls,
+    impulsive start, no absorber), seed by seed: per size and setting, the mean difference, its seed-to-seed sd and
+    the 95 % interval t_{0.975, n-1} sd / sqrt(n) (``points.t95``).  Walls of a seed share its packing (the start,
+    the absorber and I are shear-only); a periodic cell's seed, or one at another kappa, has the same disks,
+    compacted anew."""
+    rows = []
+    frame = frame.assign(boundary=setting(frame))
     for n, group in frame.groupby("n"):
-        paper = group[group["boundary"] == "impulsive/none"].set_index("seed")[column]
+        base = group[group["boundary"] == reference].set_index("seed")[column]
         for boundary, other in group.groupby("boundary"):
-            if boundary == "impulsive/none":
+            if boundary == reference:
                 continue
-            diff = (other.set_index("seed")[column] - paper).dropna()
+            diff = (other.set_index("seed")[column] - base).dropna()
             k = len(diff)
             half = points.t95(k - 1) * diff.std(ddof=1) / np.sqrt(k) if k > 1 else float("nan")
             rows.append(
@@ -129,6 +146,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folders", type=Path, nargs="+", help="campaign folders (runs paired by size and seed)")
     parser.add_argument("--csv", type=Path, default=None)
+    parser.add_argument(
+        "--reference",
+        default="impulsive/none",
+        help="the setting the others are compared with (default: the paper's walls)",
+    )
     args = parser.parse_args(argv)
     frame = table(*args.folders)
     if args.csv:
@@ -138,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         print()
         for column in DIFFERENCES:
             print()
-            print(differences(frame, column).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+            print(differences(frame, column, args.reference).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return 0
 
 

@@ -22,6 +22,9 @@ compaction:
 loading:
   confining_pressure: 1.0e4
   inertial_number: 1.0e-3
+  start: ramp                # quasi-static at this size: the walls' speed ramped over 3 periods of the
+  absorber: 0.4              # sample's wave and dashpots on the walls' fluctuations (README, issue 22);
+                             # the paper's own drive: start: impulsive, absorber: null
   axial_strain: 0.3
   export_interval: 0.01
   steady_state_start: 0.15

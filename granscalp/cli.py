@@ -131,6 +131,8 @@ def _execute(cfg: config.Config, folder: Path, backend: execute.Backend, **optio
             )
         for run_id, reason in current.refused.items():
             click.echo(f"refused {run_id}: {reason}", err=True)
+        for line in current.note_lines():
+            click.echo(line, err=True)
 
     try:
         outcome = execute.execute(cfg, folder, backend, on_round=show_round, **options)
@@ -183,6 +185,8 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     _emit(pd.DataFrame(preview.rows), "table")
     for run_id, reason in current.refused.items():
         click.echo(f"refused {run_id}: {reason}")
+    for line in current.note_lines():
+        click.echo(line)
     click.echo("\n" + "\n".join(_scene_lines(current.runs)))
     for text in preview.backend_text:
         click.echo(text)

@@ -15,6 +15,30 @@ from .yade_scripts.kinematics import drive_stress_per_call
 #: 2.2 (1e6) did not (the lateral stress fell to 0.07 p within the shear's first 1,000 steps).
 PERIODIC_DRIVE_LIMIT = 1.0
 
+#: The size from which the paper's walls (impulsive start, no absorber) are advised against: at 4,000 disks their
+#: standing wave swung the driven walls' stress by 0.66 of its mean and lowered (q/p)* by 0.008 +- 0.008 against the
+#: absorbing walls, seed by seed over 10 seeds (README, "The standing wave"); at 1,000 disks 0.17 and +0.005 +- 0.008.
+WAVE_ADVICE_DISKS = 4000
+
+
+def advice(params: dict) -> str | None:
+    """What a run that may start should know, or None: the paper's walls at a size where their wave is not
+    quasi-static."""
+    loading = params["loading"]
+    if loading["boundary"] != "walls" or loading["start"] != "impulsive" or loading["absorber"] is not None:
+        return None
+    if params["effects"]["gravity"]:
+        return None  # no absorber under gravity (config refuses it)
+    sample = params["sample"]
+    count = grading.disk_count(sample, grading.curve_for(sample))
+    if count < WAVE_ADVICE_DISKS:
+        return None
+    return (
+        f"loading.start: impulsive with loading.absorber: null (the paper's walls) at {WAVE_ADVICE_DISKS} disks or "
+        "more: their standing wave is not quasi-static (at 4,000 disks it lowered (q/p)* by 0.008 +- 0.008 against "
+        "absorbing walls, README); for a quasi-static test set loading.start: ramp and loading.absorber: 0.4"
+    )
+
 
 def refusal(params: dict, guards: dict) -> str | None:
     """Why this run must not start, or None."""

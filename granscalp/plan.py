@@ -32,6 +32,8 @@ class Plan:
     refused: dict[str, str]
     #: Seeds this round adds to points above ``sweep.target_ci`` (0 in the first round).
     added_seeds: int = 0
+    #: What runs to start should know (``guards.advice``), by run id.
+    notes: dict[str, str] = field(default_factory=dict)
     by_id: dict[str, RunSpec] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -47,6 +49,13 @@ class Plan:
         if run_id in self.refused:
             return "refuse"
         return "run" if run_id in self.todo else f"skip ({self.skipped[run_id]})"
+
+    def note_lines(self) -> list[str]:
+        """The notes, each once, with how many runs (and the first) it concerns."""
+        by_note: dict[str, list[str]] = {}
+        for run_id, note in self.notes.items():
+            by_note.setdefault(note, []).append(run_id)
+        return [f"note: {note} ({len(ids)} runs, e.g. {ids[0]})" for note, ids in by_note.items()]
 
 
 def seed_counts(cfg: Config, folder: Path) -> dict[str, int]:
@@ -68,7 +77,8 @@ def make(
     limits = dataclasses.asdict(cfg.guards)
     by_id = {r.run_id: r for r in runs}
     refused = {i: reason for i in todo if (reason := guards.refusal(by_id[i].params, limits))}
-    return Plan(runs, todo, skipped, refused)
+    notes = {i: note for i in todo if i not in refused and (note := guards.advice(by_id[i].params))}
+    return Plan(runs, todo, skipped, refused, notes=notes)
 
 
 def rounds(cfg: Config, folder: Path, build: Build, retry_failed: bool, rerun: bool = False) -> Iterator[Plan]:

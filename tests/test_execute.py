@@ -181,3 +181,24 @@ def test_run_states_are_the_strings_of_status_json(tmp_path):
     assert f"{RunState.COMPLETED}" == str(RunState.COMPLETED) == "completed"
     for member in RunState:
         assert f"\n{member.value} " in state.__doc__, f"{member.value} is missing from state's table"
+
+
+def test_the_plan_notes_the_papers_walls_where_their_wave_is_not_quasi_static(tmp_path):
+    """guards.advice: the paper's walls from guards.WAVE_ADVICE_DISKS disks on get a note (once for all the runs it
+    concerns, in the dry run and the sweep), the absorbing walls, the cell and smaller samples none."""
+    from granscalp import guards
+
+    at = f"sample.n_particles={guards.WAVE_ADVICE_DISKS}"
+    noted = plan.make(tiny(at), tmp_path / "a", retry_failed=False)
+    assert set(noted.notes) == set(noted.todo) and len(noted.todo) == 2
+    (line,) = noted.note_lines()
+    assert "loading.absorber: 0.4" in line and "(2 runs, e.g." in line
+    for overrides in (
+        (f"sample.n_particles={guards.WAVE_ADVICE_DISKS - 100}",),
+        (at, "loading.start=ramp", "loading.absorber=0.4"),
+        (at, "loading.boundary=periodic"),
+    ):
+        assert plan.make(tiny(*overrides), tmp_path / "b", retry_failed=False).notes == {}, overrides
+    result = CliRunner().invoke(main, ["sweep", str(TINY), "--set", at, "--dry-run", "--out", str(tmp_path / "c")])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("note: loading.start: impulsive") == 1
