@@ -7,7 +7,8 @@ Reads campaigns of ``configs/quasistatic.yaml``'s kind (runs that differ in size
 the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
 95 % interval, peak, phi, z, a_c, a_ln).  Usage::
 
-    python -m benchmarks.quasistatic runs/quasistatic [more campaigns ...] [--csv out.csv] [--reference ramp/0.4]
+    python -m benchmarks.quasistatic runs/quasistatic [more campaigns or --csv tables ...] [--csv out.csv]
+        [--reference ramp/0.4]
 """
 
 from __future__ import annotations
@@ -84,13 +85,25 @@ def run_row(run_dir: Path) -> dict:
     }
 
 
-def table(*folders: Path) -> pd.DataFrame:
-    """Every completed run of the campaigns ``folders``, by size, boundary, start and absorber."""
-    rows = [run_row(p.parent) for folder in folders for p in sorted(Path(folder).glob("*/result.h5"))]
-    frame = pd.DataFrame(rows, columns=COLUMNS)
-    order = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "seed"]
+#: What makes a run a run of its own: its size, its setting and its seed.
+RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "seed"]
+
+
+def table(*sources: Path) -> pd.DataFrame:
+    """Every completed run of the campaign folders, or rows of a table this module wrote (``--csv``: a measurement
+    kept where its run folders are not, e.g. under docs/measurements), in ``sources``; by size, boundary, start and
+    absorber.  A run found twice keeps the row of the source given last."""
+    frames = []
+    for source in map(Path, sources):
+        if source.is_file():
+            frames.append(pd.read_csv(source).reindex(columns=COLUMNS))
+        else:
+            rows = [run_row(p.parent) for p in sorted(source.glob("*/result.h5"))]
+            frames.append(pd.DataFrame(rows, columns=COLUMNS))
+    frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
+    frame = frame.drop_duplicates(RUN_KEYS, keep="last")
     ascending = [True, False, True, True, True, True, False, True]
-    return frame.sort_values(order, ascending=ascending, na_position="first").reset_index(drop=True)
+    return frame.sort_values(RUN_KEYS, ascending=ascending, na_position="first").reset_index(drop=True)
 
 
 #: The quantities whose seed-by-seed differences ``main`` prints (the README's bias tables).
@@ -144,7 +157,9 @@ def differences(frame: pd.DataFrame, column: str = "qp_star", reference: str = "
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folders", type=Path, nargs="+", help="campaign folders (runs paired by size and seed)")
+    parser.add_argument(
+        "folders", type=Path, nargs="+", help="campaign folders or --csv tables (runs paired by size and seed)"
+    )
     parser.add_argument("--csv", type=Path, default=None)
     parser.add_argument(
         "--reference",

@@ -62,6 +62,27 @@ def test_an_impulsive_start_rings_and_a_ramped_start_with_absorbing_walls_does_n
     assert (compacted == compacted[0]).all()
 
 
+def test_the_bias_analysis_reads_runs_and_its_own_tables_alike(starts, tmp_path):
+    """``benchmarks.quasistatic`` on real runs: its (q/p)* (recomputed from each run's series) is the summary's, and
+    a table it wrote (the measurement kept once the run folders are gone) read beside the folder counts each run
+    once, the paper's walls (no absorber: None in a run, NaN in a table) one setting."""
+    from benchmarks import quasistatic
+
+    folder = starts["run_dir"].iloc[0].parent
+    runs = quasistatic.table(folder)
+    assert len(runs) == 3
+    by_start = runs.set_index("start")
+    for kind in ("impulsive", "ramp", "affine"):
+        assert by_start.loc[kind, "qp_star"] == pytest.approx(starts.loc[kind, "qp_star"], rel=1e-12)
+    runs.to_csv(tmp_path / "kept.csv", index=False)
+    both = quasistatic.table(tmp_path / "kept.csv", folder)
+    assert len(both) == 3
+    assert sorted(quasistatic.setting(both)) == ["affine/none", "impulsive/none", "ramp/1"]
+    d = quasistatic.differences(both).set_index("boundary")
+    expected = starts.loc["ramp", "qp_star"] - starts.loc["impulsive", "qp_star"]
+    assert d.loc["ramp/1", "d_qp_star"] == pytest.approx(expected, rel=1e-9)
+
+
 def test_the_absorbing_walls_hold_the_papers_mean_load(starts):
     """The dashpots act on fluctuations only: over the steady window the lateral walls' stress is p to 1 %, and the
     contacts' stress is the walls' to 1 % (both normal components), as for the paper's walls.  (Over a window of

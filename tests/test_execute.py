@@ -190,9 +190,11 @@ def test_the_plan_notes_the_papers_walls_where_their_wave_is_not_quasi_static(tm
 
     at = f"sample.n_particles={guards.WAVE_ADVICE_DISKS}"
     noted = plan.make(tiny(at), tmp_path / "a", retry_failed=False)
-    assert set(noted.notes) == set(noted.todo) and len(noted.todo) == 2
+    assert set(noted.notes) == set(noted.todo)
+    assert len(noted.todo) == 2
     (line,) = noted.note_lines()
-    assert "loading.absorber: 0.4" in line and "(2 runs, e.g." in line
+    assert "loading.absorber: 0.4" in line
+    assert "(2 runs, e.g." in line
     for overrides in (
         (f"sample.n_particles={guards.WAVE_ADVICE_DISKS - 100}",),
         (at, "loading.start=ramp", "loading.absorber=0.4"),

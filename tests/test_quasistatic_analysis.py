@@ -1,0 +1,41 @@
+"""The bias analysis of issue 22 (``benchmarks.quasistatic``): seeds paired by setting, from campaign folders or
+from the tables it wrote (a measurement kept after its run folders are gone)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks import quasistatic
+from granscalp import points
+
+
+def rows(setting: dict, values: list[float], first_seed: int = 1) -> list[dict]:
+    base = {"n": 4000, "boundary": "walls", "memory": 2.0, "kappa": 1.0e4, "inertial_number": 1.0e-3}
+    return [{**base, **setting, "seed": first_seed + i, "qp_star": v} for i, v in enumerate(values)]
+
+
+PAPER = {"start": "impulsive", "absorber": None}
+ABSORBING = {"start": "ramp", "absorber": 0.4}
+
+
+def test_tables_written_in_two_sessions_pair_by_seed_and_a_run_found_twice_counts_once(tmp_path):
+    paper = [0.30, 0.31, 0.29, 0.305]
+    absorbing = [0.31, 0.315, 0.30, 0.30]
+    first = pd.DataFrame(rows(PAPER, paper[:2]) + rows(ABSORBING, absorbing[:2]), columns=quasistatic.COLUMNS)
+    first.to_csv(tmp_path / "first.csv", index=False)  # as --csv writes it: NaN for no absorber
+    # The second session's table repeats seed 2 (a resumed campaign) with another value: the later one counts.
+    second = pd.DataFrame(
+        rows(PAPER, paper[1:], first_seed=2) + rows(ABSORBING, [0.5] + absorbing[2:], first_seed=2),
+        columns=quasistatic.COLUMNS,
+    )
+    second.to_csv(tmp_path / "second.csv", index=False)
+    frame = quasistatic.table(tmp_path / "first.csv", tmp_path / "second.csv")
+    assert len(frame) == 8
+    assert list(quasistatic.setting(frame).unique()) == ["impulsive/none", "ramp/0.4"]
+    d = quasistatic.differences(frame).set_index("boundary").loc["ramp/0.4"]
+    expected = np.array([0.31, 0.5, 0.30, 0.30]) - np.array(paper)
+    assert d["seeds"] == 4
+    assert d["d_qp_star"] == pytest.approx(expected.mean())
+    assert d["ci95"] == pytest.approx(points.t95(3) * expected.std(ddof=1) / 2.0)
