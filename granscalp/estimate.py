@@ -169,6 +169,13 @@ def write_calibration(points: list[dict]) -> Path:
     return path
 
 
+#: The calibration's compaction: the walls at p to 1 % as always, the grains let rest at an unbalanced-force ratio of
+#: 0.05, not 0.01 (as ``benchmarks.scaling`` does from 30,000 disks): a timing needs a packing at p, not one at rest.
+#: Measured with the defaults (1,000 and 4,000 disks): the compaction was 94 % of ``granscalp calibrate``'s time; to
+#: 0.05 it takes 19,011 and 27,011 steps instead of 34,511 and 54,511, and the rates differ by -1.0 % and -2.6 %.
+CALIBRATION_COMPACTION = {"max_steps": 20_000_000, "unbalanced_force": 0.05}
+
+
 def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
     """Measure particle-steps/s of a short shear (0.5 % strain) at each N, one run at a time, in ``folder``."""
     from . import execute
@@ -177,7 +184,7 @@ def calibrate(sizes: list[int], size_span: float, folder: Path) -> list[dict]:
         "campaign": {"name": "calibration"},
         "sample": {"n_particles": sizes[0], "size_span": size_span},
         "loading": {"axial_strain": 0.005, "export_interval": 0.0025, "steady_state_start": 0.002},
-        "compaction": {"max_steps": 20_000_000},
+        "compaction": dict(CALIBRATION_COMPACTION),
         "sweep": {"grid": {"sample.n_particles": list(sizes)}},
     }
     points = []
