@@ -198,6 +198,9 @@ def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:
 
     lines, seen = [], {}
     for run in runs:
+        if reason := grading.problem(run.params["sample"]):
+            lines.append(f"no scene for {run.run_id}: {reason}")
+            continue
         diameters = campaign.diameters_for(run.params)
         described = scene.assemble(run.params, float(diameters.mean()) / 2.0)
         text = "\n".join(scene.describe(described))

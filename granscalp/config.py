@@ -663,6 +663,13 @@ def _from_dict(raw: dict, source: str, default_name: str) -> Config:
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         raise ConfigError(f"sweep.zip: expected lists of equal length, got lengths {sorted(lengths)}")
+    rows = [tuple(map(repr, row)) for row in zip(*zipped.values())]
+    for i, row in enumerate(rows):
+        if row in rows[:i]:
+            raise ConfigError(
+                f"sweep.zip: expected distinct rows, got row {i + 1} equal to row {rows.index(row) + 1} "
+                f"({', '.join(f'{k}: {v}' for k, v in zip(zipped, row))})"
+            )
     for dotted in set(grid) & set(zipped):
         raise ConfigError(f"sweep.zip.{dotted}: expected a parameter not in sweep.grid, got it in both")
     sections["sweep"] = dataclasses.replace(sweep, grid=grid, zip=zipped)
@@ -783,6 +790,14 @@ def _check_consistency(cfg: Config) -> None:
             f"sweep.max_replicates: expected at least sweep.replicates ({cfg.sweep.replicates}), "
             f"got {cfg.sweep.max_replicates}"
         )
+    seeds = sorted(grid.get("sample.seed", []))
+    per_point = cfg.sweep.max_replicates if cfg.sweep.target_ci is not None else cfg.sweep.replicates
+    for a, b in zip(seeds, seeds[1:]):
+        if b - a < per_point:
+            raise ConfigError(
+                f"sample.seed: expected swept seeds at least {per_point} apart (a point's replicates take seeds "
+                f"seed, seed + 1, ... up to {per_point}), got {a} and {b}"
+            )
     periods = grid.get("engine.history_period", [cfg.engine.history_period])
     controls = grid.get("engine.control_period", [cfg.engine.control_period])
     if min(periods) < max(controls):

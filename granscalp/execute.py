@@ -349,13 +349,14 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     machine = estimate.machine_check(calibration)
     rows = []
     for r in current.runs:
+        row = {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
+        if r.run_id in current.refused:  # its grading or box cannot be made: nothing to sample or price
+            rows.append(row | {"box_width_dmax": None, "shear_steps": None, "shear_core_h": 0.0})
+            continue
         diameters = campaign.diameters_for(r.params)
         rows.append(
-            {
-                "run_id": r.run_id,
-                **r.swept,
-                "seed": r.params["sample"]["seed"],
-                "action": current.action(r.run_id),
+            row
+            | {
                 "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
                 "shear_steps": estimate.shear_steps(r.params, diameters),
                 "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .config import Config
+from .errors import ConfigError
 
 #: Short labels of swept keys used in run ids.
 LABELS = {
@@ -128,6 +129,18 @@ def expand(cfg: Config, replicates: Mapping[str, int] | None = None) -> list[Run
         In grid order (first key slowest), replicates innermost: replicate r has seed ``sample.seed + r``.
     """
     runs = list(iter_runs(cfg, replicates))
-    ids = [r.run_id for r in runs]
-    assert len(set(ids)) == len(ids), "duplicate run ids"
+    first: dict[str, RunSpec] = {}
+    for r in runs:
+        if (other := first.setdefault(r.run_id, r)) is not r:
+            raise ConfigError(
+                f"sweep: expected distinct runs, got two with the same parameters ({_described(other)}; "
+                f"{_described(r)}): a row of sweep.zip repeated, or sample.seed swept where sweep.replicates "
+                "already adds seeds"
+            )
     return runs
+
+
+def _described(run: RunSpec) -> str:
+    """A run as a one-line error names it: its swept values, its replicate and seed."""
+    values = ", ".join(f"{k}={label_value(v)!r}" for k, v in run.swept.items())
+    return f"{values}{', ' if values else ''}replicate {run.replicate}, seed {run.params['sample']['seed']}"

@@ -241,6 +241,32 @@ def test_impossible_modifications_are_refused_naming_the_key(changes, key):
     assert "\n" not in reason
 
 
+def test_the_dry_run_and_scene_of_impossible_modifications_say_why_in_one_line(tmp_path):
+    """A scalping cut below the curve, a replacement without a cut and a fines cut above the top (each refused by
+    ``grading.problem``): the dry run lists them as refused with the reason and prices nothing for them, and
+    ``granscalp scene`` says why it has no scene for them; neither ends in a traceback (it once did: a NaN count)."""
+    cases = [("scalp_above", "0.005"), ("replace_from", "0.02"), ("scalp_below", "0.2")]
+    for key, value in cases:
+        text = (
+            f"sample:\n  grading: {ROCKFILL}\n  n_classes: 20\n"
+            f"sweep:\n  zip:\n    sample.{key}: [null, {value}]\n    sample.box_width_in_dmax: [8, 8]\n"
+        )
+        path = write_csv(tmp_path, text, f"{key}.yaml")
+        dry = invoke("sweep", str(path), "--out", str(tmp_path / key), "--dry-run")
+        assert dry.exit_code == 0, dry.output
+        assert "Traceback" not in dry.output
+        (refused,) = [line for line in dry.output.splitlines() if line.startswith("refused ")]
+        assert f": sample.{key}: expected" in refused
+        table = [line.split() for line in dry.output.splitlines() if f"{value} " in line and " refuse " in line]
+        assert table, dry.output
+        assert table[0][-1] == "0", "a refused run is priced at nothing"
+        scene = invoke("scene", str(path))
+        assert scene.exit_code == 0, scene.output
+        (no_scene,) = [line for line in scene.output.splitlines() if line.startswith("no scene for ")]
+        assert f": sample.{key}: expected" in no_scene
+        assert not (tmp_path / key).exists(), "a dry run writes nothing"
+
+
 def test_variant_labels_read_as_a_report_would():
     assert grading.variant_label(sample_of()) == "prototype"
     assert grading.variant_label(sample_of(scalp_above=0.05)) == "scalping at 50 mm"
