@@ -380,12 +380,19 @@ def grading_group() -> None:
 
 @grading_group.command("fit", short_help="Fit the paper's (s, a, b, d_max) to a sieve CSV; D10 ... Cc.")
 @click.argument("curve_csv", metavar="CURVE.csv", type=click.Path(dir_okay=False))
+@click.option(
+    "--top-size-mm",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    help="The size 100 % passes (mm), beyond the largest sieve, where that sieve passes less.",
+)
 @click.option("--format", "fmt", type=FORMATS, default="table")
 @handle_errors
-def grading_fit_cmd(curve_csv: str, fmt: str) -> None:
-    """Fit the paper's beta curve (s, a, b, d_max) to a sieve CSV by least squares on the cumulative curve,
-    with its residual, and print the engineers' D10, D30, D60 (mm), Cu and Cc."""
-    measured = grading.read_curve(curve_csv)
+def grading_fit_cmd(curve_csv: str, top_size_mm: float | None, fmt: str) -> None:
+    """Fit the paper's beta curve (s, a, b, d_max) to a sieve sheet by least squares on the cumulative curve,
+    with its residual, and print the engineers' D10, D30, D50, D60 (mm, read semi-log between sieves), Cu, Cc and
+    the grading in words."""
+    measured = grading.read_curve(curve_csv, None if top_size_mm is None else top_size_mm * 1e-3)
     fit = grading.fit_beta(measured)
     sizes = grading.characteristic_sizes(measured)
     row = {
@@ -403,6 +410,7 @@ def grading_fit_cmd(curve_csv: str, fmt: str) -> None:
         **{f"{k}_mm": v * 1e3 for k, v in sizes.items() if k.startswith("D")},
         "Cu": sizes["Cu"],
         "Cc": sizes["Cc"],
+        "grading": grading.grading_words(measured, sizes),
     }
     if fmt == "table":
         for key, value in row.items():

@@ -173,13 +173,20 @@ class CurveFile:
         if isinstance(value, dict) and {"name", "size_m", "passing_percent"} <= set(value):
             curve = grading.MeasuredCurve(value["size_m"], value["passing_percent"], str(value["name"]))
             return curve.as_params()
+        top_size = None
+        if isinstance(value, dict):  # {file: sheet.csv, top_size: m}: the size 100 % passes, beyond the last sieve
+            unknown = sorted(set(value) - {"file", "top_size"})
+            if unknown or "file" not in value:
+                raise ConfigError(f"{key}: expected a mapping of file and top_size (m), got {value!r}")
+            top_size = Number(lo=0.0, lo_open=True, optional=True)(value.get("top_size"), f"{key}.top_size")
+            value = value["file"]
         if not isinstance(value, str) or not value.strip():
             raise ConfigError(f"{key}: expected the path of a sieve CSV or null (the beta curve), got {value!r}")
         path = Path(value)
         if not path.is_absolute():
             path = _BASE_DIR.get() / path
         try:
-            return grading.curve_params(path)
+            return grading.curve_params(path, top_size)
         except ConfigError as exc:
             raise ConfigError(f"{key}: {exc}") from None
 

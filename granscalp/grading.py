@@ -18,17 +18,14 @@ Cuts are sizes of the unscaled (prototype) curve; scaling is applied last.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
+from . import sheet
 from .psd import BetaCurve, GradingCurve
-
-UNITS = {"mm": 1e-3, "m": 1.0}
 
 
 # ----------------------------------------------------------------- measured curve
@@ -83,85 +80,17 @@ class MeasuredCurve(GradingCurve):
         return {"name": self.name, "size_m": self.sizes.tolist(), "passing_percent": self.passing.tolist()}
 
 
-def _number(text: str, where: str, column: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"{where}: expected a number in column '{column}', got {text!r}") from None
-    if not math.isfinite(value):
-        raise ConfigError(f"{where}: expected a finite number in column '{column}', got {text!r}")
-    return value
+def read_curve(path: str | Path, top_size: float | None = None) -> MeasuredCurve:
+    """Read and check a sieve sheet (``sheet.read_sheet``: the headers, units and layouts laboratories use, percent
+    passing or mass retained with a pan, ``top_size`` (m) beyond the largest sieve); the curve is named after the
+    file's stem."""
+    sizes, passing = sheet.read_sheet(path, top_size)
+    return MeasuredCurve(np.array(sizes), passing, name=Path(path).stem)
 
 
-def read_curve(path: str | Path) -> MeasuredCurve:
-    """Read and check a sieve CSV.
-
-    The header names a size column with its unit (``size_mm`` or ``size_m``), or ``size`` with a ``unit``
-    column (``mm`` or ``m``, one unit for the file), and ``passing_percent`` (or ``passing``, in %).
-    Lines starting with ``#`` are comments.  Each problem raises a one-line :class:`ConfigError` naming the
-    file, the row (1-based line number) and what was expected.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: expected a grading curve CSV, got no such file")
-    lines = [(i + 1, line) for i, line in enumerate(path.read_text().splitlines())]
-    lines = [(n, line) for n, line in lines if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise ConfigError(f"{path}: expected a header and at least 3 rows, got an empty file")
-    header_line, header_text = lines[0]
-    header = [h.strip().lower() for h in next(csv.reader([header_text]))]
-    where = f"{path} row {header_line}"
-    size_col = next((h for h in header if h in ("size_mm", "size_m", "size")), None)
-    pass_col = next((h for h in header if h in ("passing_percent", "passing")), None)
-    if size_col is None or pass_col is None:
-        raise ConfigError(
-            f"{where}: expected a header with size_mm, size_m or size (+ unit) and passing_percent, got {header}"
-        )
-    if size_col == "size" and "unit" not in header:
-        raise ConfigError(f"{where}: expected a 'unit' column (mm or m) with 'size', or size_mm / size_m, got {header}")
-    sizes, passing, unit = [], [], size_col.partition("_")[2] or None
-    for number, text in lines[1:]:
-        where = f"{path} row {number}"
-        cells = [c.strip() for c in next(csv.reader([text]))]
-        if len(cells) != len(header):
-            raise ConfigError(f"{where}: expected {len(header)} values ({', '.join(header)}), got {len(cells)}")
-        row = dict(zip(header, cells))
-        if size_col == "size":
-            if row["unit"] not in UNITS:
-                raise ConfigError(f"{where}: expected unit mm or m, got {row['unit']!r}")
-            if unit is not None and row["unit"] != unit:
-                raise ConfigError(f"{where}: expected one unit for the file ({unit}), got {row['unit']!r}")
-            unit = row["unit"]
-        size = _number(row[size_col], where, size_col)
-        pct = _number(row[pass_col], where, pass_col)
-        if size <= 0:
-            raise ConfigError(f"{where}: expected a sieve size > 0, got {size:g}")
-        if sizes and size <= sizes[-1]:
-            raise ConfigError(f"{where}: expected sizes increasing down the file, got {size:g} after {sizes[-1]:g}")
-        if not 0.0 <= pct <= 100.0:
-            raise ConfigError(f"{where}: expected percent passing within 0-100, got {pct:g}")
-        if passing and pct < passing[-1]:
-            raise ConfigError(f"{where}: expected percent passing non-decreasing, got {pct:g} after {passing[-1]:g}")
-        sizes.append(size)
-        passing.append(pct)
-    if len(sizes) < 3:
-        raise ConfigError(f"{path}: expected at least 3 rows (sieve sizes), got {len(sizes)}")
-    if passing[-1] != 100.0:
-        raise ConfigError(
-            f"{path} row {lines[-1][0]}: expected 100 % passing at the largest size (the curve must reach its "
-            f"top), got {passing[-1]:g}"
-        )
-    if passing[-2] == 100.0:
-        raise ConfigError(
-            f"{path} row {lines[-2][0]}: expected 100 % at the largest size only (start the curve's top at the "
-            f"first 100 %), got 100 already at {sizes[-2]:g} {unit}"
-        )
-    return MeasuredCurve(np.array(sizes) * UNITS[unit], passing, name=path.stem)
-
-
-def curve_params(path: str | Path) -> dict:
-    """A sieve CSV checked and turned into the plain data a run's ``sample.grading`` holds."""
-    return read_curve(path).as_params()
+def curve_params(path: str | Path, top_size: float | None = None) -> dict:
+    """A sieve sheet checked and turned into the plain data a run's ``sample.grading`` holds."""
+    return read_curve(path, top_size).as_params()
 
 
 # ------------------------------------------------------------------ modifications
@@ -304,19 +233,57 @@ def problem(sample: dict, curve: GradingCurve | None = None) -> str | None:
 
 # ------------------------------------------------------------------ fit and sizes
 def characteristic_sizes(curve: GradingCurve) -> dict:
-    """D10, D30, D60 (m), Cu = D60/D10 and Cc = D30^2/(D10 D60), read from the curve as given (by mass)."""
+    """D10, D30, D50, D60 (m), Cu = D60/D10 and Cc = D30^2/(D10 D60), read from the curve as given (by mass).
+
+    A measured curve is read as the standards' semi-log chart reads it (ASTM D6913, ISO 17892-4): percent passing
+    linear in log size between sieves (the PCHIP curve that is sampled passes through the same sieve points, and
+    differs between them).  A beta curve is read off its own formula.  NaN where the curve starts above the
+    percentage (the size is below the finest sieve)."""
     from scipy import optimize
 
+    if isinstance(curve, MeasuredCurve):
+        log_d, passing = np.log(curve.sizes), curve.passing / 100.0
+
+        def size(fraction: float) -> float:
+            i = int(np.searchsorted(passing, fraction, side="left"))  # the first sieve passing at least it
+            if i == 0:
+                return float(curve.sizes[0]) if passing[0] == fraction else math.nan
+            w = (fraction - passing[i - 1]) / (passing[i] - passing[i - 1])
+            return float(np.exp(log_d[i - 1] + w * (log_d[i] - log_d[i - 1])))
+
+    else:
+        lo, hi = curve.d_min, curve.d_max
+
+        def size(fraction: float) -> float:
+            if float(curve.h(lo)) >= fraction:
+                return math.nan
+            return float(optimize.brentq(lambda d: float(curve.h(d)) - fraction, lo, hi, xtol=1e-14))
+
+    d10, d30, d50, d60 = size(0.10), size(0.30), size(0.50), size(0.60)
+    return {"D10": d10, "D30": d30, "D50": d50, "D60": d60, "Cu": d60 / d10, "Cc": d30 * d30 / (d10 * d60)}
+
+
+#: The No. 4 sieve (m): a coarse-grained soil more than half of it coarser is a gravel (ASTM D2487).
+GRAVEL_SIEVE = 4.75e-3
+
+
+def grading_words(curve: GradingCurve, sizes: dict | None = None) -> str:
+    """The grading in the usual words, with the rule quoted (ASTM D2487, the Unified Soil Classification's
+    coarse-grained soils): well graded when Cu >= 4 (gravel) or >= 6 (sand) and 1 <= Cc <= 3, else poorly
+    graded; a gravel when less than half passes the 4.75 mm sieve."""
+    sizes = sizes or characteristic_sizes(curve)
+    cu, cc = sizes["Cu"], sizes["Cc"]
+    if not (math.isfinite(cu) and math.isfinite(cc)):
+        return "not classified: D10 is below the finest sieve (Cu and Cc need it)"
     passing = getattr(curve, "passing_as_given", curve.h)
-    lo, hi = curve.d_min, curve.d_max
-
-    def size(fraction: float) -> float:
-        if float(passing(lo)) >= fraction:
-            return math.nan  # below the finest sieve
-        return float(optimize.brentq(lambda d: float(passing(d)) - fraction, lo, hi, xtol=1e-14))
-
-    d10, d30, d60 = size(0.10), size(0.30), size(0.60)
-    return {"D10": d10, "D30": d30, "D60": d60, "Cu": d60 / d10, "Cc": d30 * d30 / (d10 * d60)}
+    gravel = float(passing(GRAVEL_SIEVE)) < 0.5 if GRAVEL_SIEVE > curve.d_min else True
+    kind, least = ("gravel", 4.0) if gravel else ("sand", 6.0)
+    well = cu >= least and 1.0 <= cc <= 3.0
+    verdict = "well graded" if well else "poorly graded"
+    return (
+        f"{verdict} {kind}: Cu = {cu:.3g}, Cc = {cc:.3g} (ASTM D2487: a {kind} is well graded when Cu >= {least:g} "
+        f"and 1 <= Cc <= 3)"
+    )
 
 
 def fit_beta(curve: GradingCurve, n_points: int = 400) -> dict:

@@ -63,7 +63,7 @@ def test_unit_column_and_pan_fraction(tmp_path):
         ("size_mm,passing_percent\n1,0\n2,50\n4,97\n", "row 4", "100 % passing at the largest size"),
         ("size,passing\n1,0\n2,50\n4,100\n", "row 1", "'unit' column"),
         ("size,unit,passing\n1,mm,0\n2,m,50\n4,mm,100\n", "row 3", "one unit"),
-        ("size,unit,passing\n1,cm,0\n2,cm,50\n4,cm,100\n", "row 2", "unit mm or m"),
+        ("size,unit,passing\n1,ft,0\n2,ft,50\n4,ft,100\n", "row 2", "expected unit m, cm, mm"),
         ("sieve,percent\n1,0\n2,50\n4,100\n", "row 1", "expected a header"),
         ("size_mm,passing_percent\n1,0\n2,abc\n4,100\n", "row 3", "expected a number"),
         ("size_mm,passing_percent\n1,0\n2\n4,100\n", "row 3", "expected 2 values"),
