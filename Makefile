@@ -32,10 +32,11 @@ $(BIN)/.installed: pyproject.toml
 
 install: engine $(BIN)/.installed  ## YADE + virtual environment with the package and its test tools
 
-campaign: install  ## Run the demo campaign end to end (summary table and figures in runs/demo)
+campaign: install  ## Run the demo campaign end to end (summary table, figures and report.html in runs/demo)
 	$(BIN)/granscalp sweep $(CONFIG) --out $(OUT)
 	$(BIN)/granscalp summary $(OUT)
 	$(BIN)/granscalp plot $(OUT)
+	$(BIN)/granscalp report $(OUT)
 
 # Three pytest-xdist workers on two cores: while one waits on an engine, a requeued Slurm job or a process start, the others compute.
 PYTEST_ARGS ?= -n 3 --dist loadgroup

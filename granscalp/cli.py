@@ -419,6 +419,17 @@ def grading_fit_cmd(curve_csv: str, top_size_mm: float | None, fmt: str) -> None
         _emit(pd.DataFrame([row]), fmt)
 
 
+@main.command("report", short_help="Write one self-contained HTML report of a finished campaign.")
+@click.argument("folder", type=click.Path(exists=True, file_okay=False))
+@handle_errors
+def report_cmd(folder: str) -> None:
+    """Write FOLDER/report.html: the answer, the tables with their intervals, the figures embedded, and what made
+    them (versions, engine scripts' hash, machine, core-hours, resolved config); one file, opens offline."""
+    from . import report
+
+    click.echo(f"report: {report.write(Path(folder))}")
+
+
 @main.command("compare", short_help="Each modified grading against its prototype: (q/p)* change.")
 @click.argument("folder", type=click.Path(file_okay=False))
 @click.option("--format", "fmt", type=FORMATS, default="table", help="table: the sentences; csv/json: the table.")

@@ -249,6 +249,17 @@ def pareto(folder: Path, table: pd.DataFrame, tolerances, grid: list[str]) -> li
     return _save(fig, folder, "pareto")
 
 
+def comparison(out: Path):
+    """``compare.build``'s table and gradings where the campaign has a prototype and variants, else None."""
+    from . import compare
+    from .errors import CampaignError
+
+    try:
+        return compare.build(out)
+    except CampaignError:
+        return None
+
+
 def plot_campaign(out: Path) -> list[Path]:
     """Every figure of the campaign in ``out``; returns the files written."""
     from . import points
@@ -258,9 +269,19 @@ def plot_campaign(out: Path) -> list[Path]:
     if not runs:
         return []
     table = points.build(out)
-    paths = grading_curves(out, runs) + qp_vs_strain(out, runs) + strength_vs_s(out, table)
+    paths = grading_curves(out, runs) + qp_vs_strain(out, runs)
+    compared = comparison(out)
+    if compared is not None:  # a grading campaign: each variant against its prototype, not (q/p)* against s
+        table_c, gradings = compared
+        for name, entries in gradings.items():
+            paths += compare_gradings(out / "figures", name, entries)
+        paths += compare_strength(out / "figures", table_c)
+    else:
+        paths += strength_vs_s(out, table)
+        if "a_c" in table and table["a_c"].notna().any():
+            paths += anisotropies_vs_s(out, table)
     if "a_c" in table and table["a_c"].notna().any():
-        paths += anisotropies_vs_s(out, table) + eq6_check(out, runs)
+        paths += eq6_check(out, runs)
     for run, path in runs:
         s = run["params"]["sample"]
         label = f"s = {s['size_span']:g}, b = {s['shape_b']:g}"

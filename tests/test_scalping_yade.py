@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -146,3 +147,23 @@ def test_one_seed_points_use_their_own_errors_and_say_so():
     text = compare.sentence("scalping at 50 mm", diff, half, seeds_measured=False)
     assert text.startswith("scalping at 50 mm changes (q/p)* by +0.010 +- 0.010 (95 %): ")
     assert text.endswith("(one seed: the interval holds no seed-to-seed scatter)")
+
+
+def test_the_report_of_a_grading_campaign_answers_with_the_comparison_and_plot_draws_it(tmp_path, scalping_campaign):
+    """``granscalp report`` on the scalping example: the comparison's sentences are its answer, and ``plot`` draws
+    the comparison's figures (gradings, (q/p)* by variant), not (q/p)* against s, which means nothing here."""
+    from .test_report import decoded_figures, parsed_report
+
+    folder = tmp_path / "s"
+    shutil.copytree(scalping_campaign, folder)
+    shutil.rmtree(folder / "figures", ignore_errors=True)
+    page, _ = parsed_report(folder)
+    table, _ = compare.build(folder)
+    assert list(table["sentence"]) == [item for item in page.items if item in set(table["sentence"])]
+    assert len(table) == 4
+    assert page.items[: len(table)] == list(table["sentence"]), "the answer comes first"
+    decoded_figures(page)
+    names = {p.stem for p in (folder / "figures").glob("*.png")}
+    assert "qp_star_by_variant" in names
+    assert any(n.startswith("gradings_") for n in names)
+    assert "fig3_qp_star_vs_s" not in names
