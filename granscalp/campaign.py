@@ -56,6 +56,7 @@ def write_resolved(out: Path, cfg: Config, runs: list[RunSpec], build: engine.Bu
             "grid": cfg.sweep.grid,
             "replicates": cfg.sweep.replicates,
             "target_ci": cfg.sweep.target_ci,
+            "target_difference_ci": cfg.sweep.target_difference_ci,
             "max_replicates": cfg.sweep.max_replicates,
         },
         "runs": [{"run_id": r.run_id, "swept": r.swept, "replicate": r.replicate, "params": r.params} for r in runs],

@@ -125,10 +125,7 @@ def _execute(cfg: config.Config, folder: Path, backend: execute.Backend, **optio
 
     def show_round(current: plan.Plan) -> None:
         if current.added_seeds:
-            click.echo(
-                f"sweep.target_ci {cfg.sweep.target_ci:g}: {current.added_seeds} more seeds for points above it",
-                err=True,
-            )
+            click.echo(f"{_targets(cfg)}: {current.added_seeds} more seeds for the points above them", err=True)
         for run_id, reason in current.refused.items():
             click.echo(f"refused {run_id}: {reason}", err=True)
         for line in current.note_lines():
@@ -158,6 +155,12 @@ def _execute(cfg: config.Config, folder: Path, backend: execute.Backend, **optio
     return outcome.exit_code
 
 
+def _targets(cfg: config.Config) -> str:
+    """The intervals a sweep's rounds add seeds for, as its output names them."""
+    named = [("sweep.target_ci", cfg.sweep.target_ci), ("sweep.target_difference_ci", cfg.sweep.target_difference_ci)]
+    return ", ".join(f"{key} {value:g}" for key, value in named if value is not None)
+
+
 def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     """The plan as a table, the refusals, the scenes and what the backend would do (a Slurm job script)."""
     folder = preview.folder
@@ -177,9 +180,9 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
         f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"
     )
     click.echo(f"machine: {preview.machine['text']}")
-    if cfg.sweep.target_ci is not None:
+    if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
         click.echo(
-            f"sweep.target_ci {cfg.sweep.target_ci:g}: points above it after these runs get more seeds "
+            f"{_targets(cfg)}: points above them after these runs get more seeds "
             f"(up to sweep.max_replicates = {cfg.sweep.max_replicates} each)"
         )
     _emit(pd.DataFrame(preview.rows), "table")

@@ -66,15 +66,24 @@ def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[flo
     return float(variant[quantity] - proto[quantity]), float(crit * math.sqrt(var))
 
 
-def sentence(label: str, diff: float, half: float, seeds_measured: bool) -> str:
+def sentence(
+    label: str, diff: float, half: float, seeds_measured: bool, tolerance: float | None = None, why: str = ""
+) -> str:
     """One line a report can quote, e.g. "scalping at 50 mm changes (q/p)* by -0.004 +- 0.010 (95 %): no
-    significant change"."""
+    significant change"; with the campaign's ``tolerance`` (``sweep.target_difference_ci``) it says whether the
+    interval met it: "...: within +-0.01, no change larger than 0.014", or that it did not, and ``why``."""
     if not math.isfinite(diff) or not math.isfinite(half):
         verdict = "not measured (a point has no finished run)"
     elif abs(diff) <= half:
         verdict = "no significant change"
+        if tolerance is not None and half <= tolerance:
+            verdict = f"within +-{tolerance:g}, no change larger than {abs(diff) + half:.3f}"
     else:
         verdict = f"a significant {'increase' if diff > 0 else 'decrease'}"
+        if tolerance is not None and half <= tolerance:
+            verdict += f", known to +-{tolerance:g}"
+    if tolerance is not None and math.isfinite(half) and half > tolerance:
+        verdict += f"; the tolerance +-{tolerance:g} was not met{f' ({why})' if why else ''}"
     text = f"{label} changes (q/p)* by {diff:+.3f} +- {half:.3f} (95 %): {verdict}"
     return text if seeds_measured else text + " (one seed: the interval holds no seed-to-seed scatter)"
 
@@ -85,6 +94,8 @@ def build(out: Path) -> tuple[pd.DataFrame, dict[str, list[tuple[str, dict]]]]:
     the curve, with the material's key where two materials share a curve)."""
     out = Path(out)
     doc = campaign.read_resolved(out)
+    tolerance = (doc.get("sweep") or {}).get("target_difference_ci")
+    cap = (doc.get("sweep") or {}).get("max_replicates")
     table = points.build(out)
     samples, materials = {}, {}
     for run in doc["runs"]:
@@ -132,7 +143,15 @@ def build(out: Path) -> tuple[pd.DataFrame, dict[str, list[tuple[str, dict]]]]:
                 row[f"{q}_difference"], row[f"{q}_difference_ci95"] = difference(proto, variant, q)
             seeds = bool(proto["seed_scatter"]) and bool(variant["seed_scatter"])
             row["significant"] = bool(abs(row["qp_star_difference"]) > row["qp_star_difference_ci95"])
-            row["sentence"] = sentence(label, row["qp_star_difference"], row["qp_star_difference_ci95"], seeds)
+            counts = (row["n_seeds_prototype"], row["n_seeds_variant"])
+            why = f"{counts[0]} and {counts[1]} seeds" + (
+                f", the cap sweep.max_replicates = {cap}" if cap is not None and max(counts) >= cap else ""
+            )
+            row["tolerance"] = tolerance
+            row["tolerance_met"] = None if tolerance is None else bool(row["qp_star_difference_ci95"] <= tolerance)
+            row["sentence"] = sentence(
+                label, row["qp_star_difference"], row["qp_star_difference_ci95"], seeds, tolerance, why
+            )
             rows.append(row)
     if not rows:
         raise CampaignError(

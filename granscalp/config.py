@@ -415,7 +415,15 @@ class Sweep:
         Number(lo=0.0, lo_open=True, optional=True),
         "add seeds to a point until the 95 % half-width of its mean (q/p)* reaches this (absolute); null: none",
     )
-    max_replicates: int = _f(8, Number(lo=2, integer=True), "most seeds per point that target_ci may reach")
+    target_difference_ci: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "add seeds to a prototype and its variants until the 95 % half-width of each variant's (q/p)* difference "
+        "reaches this (absolute; a grading campaign); null: none",
+    )
+    max_replicates: int = _f(
+        8, Number(lo=2, integer=True), "most seeds per point that target_ci or target_difference_ci may reach"
+    )
 
 
 @dataclass(frozen=True)
@@ -787,18 +795,20 @@ def _check_consistency(cfg: Config) -> None:
                 "effects.global_damping: expected a damping > 0 when effects.contact_damping is null or 0 "
                 f"(else nothing dissipates and no packing comes to rest), got {run['global_damping']!r}"
             )
-    if cfg.sweep.target_ci is not None and cfg.sweep.replicates < 2:
+    targeted = cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None
+    target_key = "sweep.target_ci" if cfg.sweep.target_ci is not None else "sweep.target_difference_ci"
+    if targeted and cfg.sweep.replicates < 2:
         raise ConfigError(
-            "sweep.replicates: expected at least 2 with sweep.target_ci (a point's interval needs the "
+            f"sweep.replicates: expected at least 2 with {target_key} (an interval needs the "
             f"seed-to-seed scatter), got {cfg.sweep.replicates}"
         )
-    if cfg.sweep.target_ci is not None and cfg.sweep.max_replicates < cfg.sweep.replicates:
+    if targeted and cfg.sweep.max_replicates < cfg.sweep.replicates:
         raise ConfigError(
             f"sweep.max_replicates: expected at least sweep.replicates ({cfg.sweep.replicates}), "
             f"got {cfg.sweep.max_replicates}"
         )
     seeds = sorted(grid.get("sample.seed", []))
-    per_point = cfg.sweep.max_replicates if cfg.sweep.target_ci is not None else cfg.sweep.replicates
+    per_point = cfg.sweep.max_replicates if targeted else cfg.sweep.replicates
     for a, b in zip(seeds, seeds[1:]):
         if b - a < per_point:
             raise ConfigError(

@@ -59,10 +59,15 @@ class Plan:
 
 
 def seed_counts(cfg: Config, folder: Path) -> dict[str, int]:
-    """Seeds per point that ``sweep.target_ci`` has planned from the finished runs in ``folder`` ({} without it)."""
-    if cfg.sweep.target_ci is None:
-        return {}
-    return replicates.grow(folder, cfg.sweep.target_ci, cfg.sweep.max_replicates)
+    """Seeds per point that ``sweep.target_ci`` and ``sweep.target_difference_ci`` have planned from the finished
+    runs in ``folder`` (the larger where both ask; {} without either)."""
+    counts: dict[str, int] = {}
+    if cfg.sweep.target_ci is not None:
+        counts = replicates.grow(folder, cfg.sweep.target_ci, cfg.sweep.max_replicates)
+    if cfg.sweep.target_difference_ci is not None:
+        more = replicates.grow_differences(folder, cfg.sweep.target_difference_ci, cfg.sweep.max_replicates)
+        counts = {k: max(counts.get(k, 0), more.get(k, 0)) for k in counts.keys() | more.keys()}
+    return counts
 
 
 def make(
@@ -98,7 +103,7 @@ def rounds(cfg: Config, folder: Path, build: Build, retry_failed: bool, rerun: b
         for run_id, reason in plan.refused.items():
             state.write_status(folder / run_id, status=state.RunState.REFUSED, reason=reason)
         yield plan
-        if cfg.sweep.target_ci is None:
+        if cfg.sweep.target_ci is None and cfg.sweep.target_difference_ci is None:
             return
         grown = seed_counts(cfg, folder)
         added = sum(grown.values()) - len(plan.runs)

@@ -1,4 +1,6 @@
-"""Replicates planned per point by ``sweep.target_ci``: add seeds until a point's interval is small enough.
+"""Replicates planned per point by ``sweep.target_ci`` (add seeds until a point's interval is small enough) and by
+``sweep.target_difference_ci`` (add seeds to a prototype and its variants until every difference is known well
+enough).
 
 A point (one setting of every non-seed parameter) starts with ``sweep.replicates`` seeds.  Once every run
 planned for it has finished, its 95 % interval of the mean (q/p)* is t_{0.975, n-1} sd / sqrt(n) over its
@@ -11,6 +13,12 @@ n completed seeds (``points``).  If that half-width exceeds ``sweep.target_ci``,
 
 never more than ``sweep.max_replicates``.  Counts never decrease, so a resumed campaign keeps every seed
 it planned.  Planning only reads finished runs: a point with runs still to run is left as it is.
+
+``sweep.target_difference_ci`` asks the same of each variant's (q/p)* difference from its prototype (a grading
+campaign, ``compare``): its Welch 95 % half-width t sqrt(sd_p^2 / n_p + sd_v^2 / n_v).  A pair above it, both
+points finished, gets the same number of added seeds on each side, the smallest that would fit with the scatter
+measured so far, at least one and at most doubling a count, under the cap; a prototype shared by several variants
+takes the most any of them asks.  With fewer than 2 completed seeds a point gets 2.
 """
 
 from __future__ import annotations
@@ -100,3 +108,73 @@ def grow(out, target: float, cap: int) -> dict[str, int]:
     if not (Path(out) / "campaign.yaml").is_file():
         return {}
     return plan(survey(out), target, cap)
+
+
+def welch_half_width(a: list[float], b: list[float], n_a: int | None = None, n_b: int | None = None) -> float:
+    """The 95 % Welch half-width of mean(b) - mean(a), with the samples' sds and ``n_a``, ``n_b`` seeds (default:
+    theirs)."""
+    from . import points
+
+    n_a, n_b = n_a or len(a), n_b or len(b)
+    var_a, var_b = (_sd(x) ** 2 / n for x, n in ((a, n_a), (b, n_b)))
+    total = var_a + var_b
+    if total == 0.0:
+        return 0.0
+    nu = total**2 / (var_a**2 / (n_a - 1) + var_b**2 / (n_b - 1))
+    return points.t95(nu) * math.sqrt(total)
+
+
+def _sd(values: list[float]) -> float:
+    mean = sum(values) / len(values)
+    return math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+
+
+def pair_counts(proto: dict, variant: dict, target: float, cap: int) -> tuple[int, int]:
+    """Seeds the prototype and a variant should have (each {planned, finished, values}) for their difference's
+    95 % half-width to reach ``target`` (see the module's docstring)."""
+    counts = [proto["planned"], variant["planned"]]
+    if any(p["finished"] < p["planned"] for p in (proto, variant)):
+        return counts[0], counts[1]
+    short = [len(p["values"]) < 2 for p in (proto, variant)]
+    if any(short):
+        return tuple(
+            min(cap, max(c, c + 2 - len(p["values"]))) if s else c for c, p, s in zip(counts, (proto, variant), short)
+        )
+    a, b = proto["values"], variant["values"]
+    if welch_half_width(a, b) <= target or min(counts) >= cap:
+        return counts[0], counts[1]
+    for added in range(1, cap + 1):
+        n_a, n_b = (min(cap, 2 * c, c + added) for c in counts)
+        done = len(a) + n_a - counts[0], len(b) + n_b - counts[1]  # the completed ones, grown as planned
+        if welch_half_width(a, b, *done) <= target or (n_a, n_b) == tuple(min(cap, 2 * c) for c in counts):
+            return n_a, n_b
+    return tuple(min(cap, 2 * c) for c in counts)
+
+
+def grow_differences(out, target: float, cap: int) -> dict[str, int]:
+    """Seed counts per point for ``sweep.target_difference_ci`` in the campaign in ``out`` ({} before its first
+    sweep, and for points that are no prototype or variant)."""
+    from pathlib import Path
+
+    from . import campaign, compare, grading, sweep
+
+    if not (Path(out) / "campaign.yaml").is_file():
+        return {}
+    found = survey(out)
+    roles: dict[str, list] = {}  # material -> [prototype point or None, variant points]
+    for run in campaign.read_resolved(out)["runs"]:
+        key, material = sweep.point_key(run["params"]), compare.material_key(run["params"])
+        entry = roles.setdefault(material, [None, set()])
+        if grading.is_prototype(run["params"]["sample"]):
+            entry[0] = key
+        else:
+            entry[1].add(key)
+    counts: dict[str, int] = {}
+    for proto, variants in roles.values():
+        if proto is None:
+            continue
+        for variant in sorted(variants):
+            n_p, n_v = pair_counts(found[proto], found[variant], target, cap)
+            counts[proto] = max(counts.get(proto, 0), n_p)
+            counts[variant] = max(counts.get(variant, 0), n_v)
+    return counts

@@ -86,3 +86,30 @@ def test_a_point_above_its_target_gets_seeds_until_the_cap_and_a_rerun_adds_none
     table = sweep_summary(loose, *args, "--set", "sweep.replicates=2", "--set", "sweep.target_ci=1.0")
     assert sorted(table["seed"]) == [1, 2]
     assert bool(pd.read_csv(loose / "points.csv").iloc[0]["target_met"])
+
+
+def test_the_welch_half_width_is_scipy_s():
+    a, b = [0.30, 0.32, 0.31, 0.35], [0.28, 0.27, 0.33]
+    test = stats.ttest_ind(b, a, equal_var=False)
+    se = (np.mean(b) - np.mean(a)) / test.statistic
+    assert replicates.welch_half_width(a, b) == pytest.approx(stats.t.ppf(0.975, test.df) * se, rel=1e-9)
+
+
+def test_a_pair_grows_together_to_the_smallest_counts_that_would_meet_its_tolerance():
+    proto = {"planned": 3, "finished": 3, "values": [0.30, 0.32, 0.31]}
+    variant = {"planned": 3, "finished": 3, "values": [0.28, 0.27, 0.29]}
+    half = replicates.welch_half_width(proto["values"], variant["values"])
+    assert replicates.pair_counts(proto, variant, half * 1.01, 20) == (3, 3), "met: no seed"
+    n_p, n_v = replicates.pair_counts(proto, variant, half * 0.8, 20)
+    assert n_p == n_v > 3, "both sides grow by the same count"
+    assert n_p <= 6, "at most doubling"
+    # The smallest such counts: one fewer would not fit, with the scatter measured so far.
+    assert replicates.welch_half_width(proto["values"], variant["values"], n_p, n_v) <= half * 0.8
+    assert replicates.welch_half_width(proto["values"], variant["values"], n_p - 1, n_v - 1) > half * 0.8
+    assert replicates.pair_counts(proto, variant, 1e-9, 20) == (6, 6), "far off: doubled, no more in one round"
+    assert replicates.pair_counts(proto, variant, 1e-9, 4) == (4, 4), "never above the cap"
+    assert replicates.pair_counts(proto, variant, 1e-9, 3) == (3, 3), "at the cap: nothing more"
+    running = {**variant, "finished": 2}
+    assert replicates.pair_counts(proto, running, 1e-9, 20) == (3, 3), "a point with runs to finish waits"
+    lone = {"planned": 2, "finished": 2, "values": [0.3]}  # one seed failed: a second completed one first
+    assert replicates.pair_counts(proto, lone, 1e-9, 20) == (3, 3)

@@ -167,3 +167,45 @@ def test_the_report_of_a_grading_campaign_answers_with_the_comparison_and_plot_d
     assert "qp_star_by_variant" in names
     assert any(n.startswith("gradings_") for n in names)
     assert "fig3_qp_star_vs_s" not in names
+
+
+def _resweep(scalping_campaign: Path, folder: Path, **sweep_keys) -> list[str]:
+    """The example's prototype and its 56 mm scalping, resumed in a copy of the campaign with ``sweep_keys``; the
+    copy's compare sentences."""
+    shutil.copytree(scalping_campaign, folder)
+    raw = yaml.safe_load((scalping_campaign.parent / "scalping.yaml").read_text())
+    raw["sweep"]["zip"] = {k: v[:2] for k, v in raw["sweep"]["zip"].items()}
+    raw["sweep"].update(sweep_keys)
+    path = folder.parent / f"{folder.name}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    result = invoke("sweep", str(path), "--out", str(folder), "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    compared = invoke("compare", str(folder))
+    assert compared.exit_code == 0, compared.output
+    return compared.stdout.strip().splitlines()
+
+
+def test_a_difference_above_its_tolerance_gets_seeds_on_both_sides_until_the_cap(tmp_path, scalping_campaign):
+    """sweep.target_difference_ci far below the scatter of 1 % of shear: the prototype and the variant grow from 2
+    to 3 seeds together (the cap), the round stops there, and the sentence says the tolerance was not met and why."""
+    (line,) = _resweep(scalping_campaign, tmp_path / "tight", target_difference_ci=1e-4, max_replicates=3)
+    table = pd.read_csv(tmp_path / "tight" / "summary.csv").query("status != 'stale'")  # the copy's other points
+    assert sorted(table["seed"]) == [1, 1, 2, 2, 3, 3]
+    assert (table["status"] == "completed").all()
+    assert line.startswith("scalping at 56 mm, in a 0.3 m device changes (q/p)* by ")
+    assert line.endswith("the tolerance +-0.0001 was not met (3 and 3 seeds, the cap sweep.max_replicates = 3)")
+    row = pd.read_csv(tmp_path / "tight" / "compare" / "compare.csv").iloc[0]
+    assert not bool(row["tolerance_met"])
+    assert row["qp_star_difference_ci95"] > 1e-4
+
+
+def test_a_difference_within_its_tolerance_adds_no_seed_and_says_how_large_a_change_it_excludes(
+    tmp_path, scalping_campaign
+):
+    (line,) = _resweep(scalping_campaign, tmp_path / "loose", target_difference_ci=5.0)
+    table = pd.read_csv(tmp_path / "loose" / "summary.csv").query("status != 'stale'")
+    assert sorted(table["seed"]) == [1, 1, 2, 2]
+    row = pd.read_csv(tmp_path / "loose" / "compare" / "compare.csv").iloc[0]
+    assert bool(row["tolerance_met"])
+    bound = abs(row["qp_star_difference"]) + row["qp_star_difference_ci95"]
+    assert line.endswith(f"within +-5, no change larger than {bound:.3f}")
