@@ -40,18 +40,7 @@ from .sweep import point_key
 from .yade_scripts import kinematics
 
 #: Columns pooled per setting from the point table (means over seeds; ``_ci95`` beside (q/p)*).
-POOLED = (
-    "qp_star",
-    "qp_star_ci95",
-    "qp_star_sd_seeds",
-    "qp_peak",
-    "solid_fraction",
-    "z",
-    "a_c",
-    "a_ln",
-    "a_fn",
-    "a_ft",
-)
+POOLED = ("qp_star", "qp_star_ci95", "qp_star_sd_seeds", "qp_peak", *points.STATE_QUANTITIES)
 #: Columns the command line shows of the accuracy table (after the grid point's).
 SHOWN = (
     "knob",

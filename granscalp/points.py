@@ -27,6 +27,10 @@ from .yade_scripts import steady
 QUANTITIES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft", "qp_fabric")
 
 
+#: The sample's state and microstructure a point's table carries beside its strength (means over seeds).
+STATE_QUANTITIES = ("solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft")
+
+
 def t95(df: float) -> float:
     """Student's t quantile t_{0.975, df} (``scipy.special.stdtrit``, equal to ``scipy.stats.t.ppf`` to the bit;
     scipy.stats would add about a second to every command's start)."""

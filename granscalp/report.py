@@ -35,12 +35,7 @@ POINT_COLUMNS = (
     "qp_star_ci95",
     "qp_peak",
     "qp_peak_ci95",
-    "solid_fraction",
-    "z",
-    "a_c",
-    "a_ln",
-    "a_fn",
-    "a_ft",
+    *points.STATE_QUANTITIES,
     "cpu_time_s",
 )
 RUN_COLUMNS = (
