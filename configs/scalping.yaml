@@ -36,3 +36,5 @@ sweep:
     sample.replace_from: [null, null, null, 0.020, null]   # m: scalp-and-replace between 20 and 56 mm
     sample.scale_factor: [1, 1, 1, 1, 1.5]                 # parallel scaling: sizes / 1.5 (d_max 67 mm)
   replicates: 4
+  # target_difference_ci: 0.02   # add seeds until every difference is known to +-0.02 (95 %; README)
+  # max_replicates: 16
