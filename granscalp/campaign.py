@@ -69,7 +69,17 @@ def read_resolved(out: Path) -> dict:
     path = Path(out) / "campaign.yaml"
     if not path.is_file():
         raise CampaignError(f"campaign: expected {path} (written by 'granscalp sweep'), got no such file")
-    return yaml.safe_load(path.read_text())
+    return load_yaml(path.read_text())
+
+
+#: libyaml's safe loader where PyYAML has it (the same documents, read ~10x faster: a resolved campaign holds every
+#: run's diameters), else PyYAML's own.
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def load_yaml(text: str):
+    """YAML data (safe: no tags that build objects) of ``text``."""
+    return yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader
 
 
 def spec_of(doc: dict, run_id: str) -> RunSpec:
@@ -93,7 +103,7 @@ PACKINGS = "packings"
 def campaign_section(out: Path, name: str, cls: type) -> dict:
     """A campaign-level section (analysis, guards) from ``campaign.yaml``, else its defaults."""
     resolved = Path(out) / "campaign.yaml"
-    section = yaml.safe_load(resolved.read_text()).get(name) if resolved.is_file() else None
+    section = load_yaml(resolved.read_text()).get(name) if resolved.is_file() else None
     return section or dataclasses.asdict(cls())
 
 

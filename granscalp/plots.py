@@ -260,8 +260,9 @@ def comparison(out: Path):
         return None
 
 
-def plot_campaign(out: Path) -> list[Path]:
-    """Every figure of the campaign in ``out``; returns the files written."""
+def plot_campaign(out: Path, pictured: int | None = None) -> list[Path]:
+    """Every figure of the campaign in ``out``, the packing and force pictures of its first ``pictured`` runs (None:
+    of every run); returns the files written."""
     from . import points
 
     out = Path(out)
@@ -282,7 +283,7 @@ def plot_campaign(out: Path) -> list[Path]:
             paths += anisotropies_vs_s(out, table)
     if "a_c" in table and table["a_c"].notna().any():
         paths += eq6_check(out, runs)
-    for run, path in runs:
+    for run, path in runs[:pictured]:
         s = run["params"]["sample"]
         label = f"s = {s['size_span']:g}, b = {s['shape_b']:g}"
         keys = store.snapshot_strains(path)
