@@ -57,13 +57,8 @@ def difference(proto: pd.Series, variant: pd.Series, quantity: str) -> tuple[flo
     """Variant minus prototype of ``quantity`` and its 95 % Welch half-width."""
     se_p = _standard_error(float(proto[f"{quantity}_ci95"]), int(proto["n_replicates"]))
     se_v = _standard_error(float(variant[f"{quantity}_ci95"]), int(variant["n_replicates"]))
-    var = se_p**2 + se_v**2
-    parts = [
-        (se**2) ** 2 / (n - 1) for se, n in ((se_p, proto["n_replicates"]), (se_v, variant["n_replicates"])) if n >= 2
-    ]
-    nu = var**2 / sum(parts) if parts and var > 0 else math.inf
-    crit = points.t95(nu) if math.isfinite(nu) else steady.Z95
-    return float(variant[quantity] - proto[quantity]), float(crit * math.sqrt(var))
+    half = points.welch_half_width(se_p, int(proto["n_replicates"]), se_v, int(variant["n_replicates"]))
+    return float(variant[quantity] - proto[quantity]), float(half)
 
 
 def sentence(

@@ -12,6 +12,7 @@ interval of the mean that includes that scatter:
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,16 @@ def t95(df: float) -> float:
 def half_width(sd: float, n: int) -> float:
     """95 % half-width of the mean of ``n`` seeds with between-seed sd ``sd``: t_{0.975, n-1} sd / sqrt(n)."""
     return float(t95(n - 1) * sd / np.sqrt(n))
+
+
+def welch_half_width(se_a: float, n_a: int, se_b: float, n_b: int) -> float:
+    """The 95 % Welch half-width of a difference of two means with standard errors ``se_a``, ``se_b`` over ``n_a``,
+    ``n_b`` seeds: t_{0.975, nu} sqrt(se_a^2 + se_b^2), nu by Welch-Satterthwaite over the sides with at least two
+    seeds (the normal quantile where no side has, or the errors are 0)."""
+    var = se_a**2 + se_b**2
+    parts = [se**4 / (n - 1) for se, n in ((se_a, n_a), (se_b, n_b)) if n >= 2]
+    nu = var**2 / sum(parts) if parts and var > 0 else math.inf
+    return (t95(nu) if math.isfinite(nu) else steady.Z95) * math.sqrt(var)
 
 
 def aggregate(runs: pd.DataFrame, keys: pd.Series, labels: dict[str, dict]) -> pd.DataFrame:

@@ -72,8 +72,7 @@ def next_count(planned: int, finished: int, values: list[float], target: float, 
     n = len(values)
     if n < 2:
         return min(cap, max(planned + 1, planned + 2 - n))
-    mean = sum(values) / n
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    sd = _sd(values)
     if half_width(sd, n) <= target:
         return planned
     return min(cap, 2 * planned, max(planned + 1, planned - n + seeds_needed(sd, target, cap)))
@@ -111,20 +110,16 @@ def grow(out, target: float, cap: int) -> dict[str, int]:
 
 
 def welch_half_width(a: list[float], b: list[float], n_a: int | None = None, n_b: int | None = None) -> float:
-    """The 95 % Welch half-width of mean(b) - mean(a), with the samples' sds and ``n_a``, ``n_b`` seeds (default:
-    theirs)."""
+    """The 95 % Welch half-width of mean(b) - mean(a) (``points.welch_half_width``, the interval ``compare``
+    reports), with the samples' sds and ``n_a``, ``n_b`` seeds (default: theirs)."""
     from . import points
 
     n_a, n_b = n_a or len(a), n_b or len(b)
-    var_a, var_b = (_sd(x) ** 2 / n for x, n in ((a, n_a), (b, n_b)))
-    total = var_a + var_b
-    if total == 0.0:
-        return 0.0
-    nu = total**2 / (var_a**2 / (n_a - 1) + var_b**2 / (n_b - 1))
-    return points.t95(nu) * math.sqrt(total)
+    return points.welch_half_width(_sd(a) / math.sqrt(n_a), n_a, _sd(b) / math.sqrt(n_b), n_b)
 
 
 def _sd(values: list[float]) -> float:
+    """The between-seed standard deviation (n - 1) of ``values``."""
     mean = sum(values) / len(values)
     return math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
 
