@@ -260,9 +260,13 @@ def comparison(out: Path):
         return None
 
 
-def plot_campaign(out: Path, pictured: int | None = None) -> list[Path]:
+#: ``plot_campaign``'s default: look the comparison up (a caller that has it passes it, or None: there is none).
+LOOK_UP = "look up"
+
+
+def plot_campaign(out: Path, pictured: int | None = None, compared=LOOK_UP) -> list[Path]:
     """Every figure of the campaign in ``out``, the packing and force pictures of its first ``pictured`` runs (None:
-    of every run); returns the files written."""
+    of every run); ``compared``: :func:`comparison`'s result where the caller has it.  Returns the files written."""
     from . import points
 
     out = Path(out)
@@ -271,7 +275,8 @@ def plot_campaign(out: Path, pictured: int | None = None) -> list[Path]:
         return []
     table = points.build(out)
     paths = grading_curves(out, runs) + qp_vs_strain(out, runs)
-    compared = comparison(out)
+    if compared is LOOK_UP:
+        compared = comparison(out)
     if compared is not None:  # a grading campaign: each variant against its prototype, not (q/p)* against s
         table_c, gradings = compared
         for name, entries in gradings.items():

@@ -174,7 +174,7 @@ def build(out: Path) -> str:
         raise CampaignError(f"report: expected completed runs in {out}, got none")
     found = plots.comparison(out)  # None: not a grading campaign (no prototype and variants)
     compared = found[0] if found is not None else None
-    figures = plots.plot_campaign(out, pictured=1)  # the report shows one run's packing and forces
+    figures = plots.plot_campaign(out, pictured=1, compared=found)  # one run's packing and forces
     runs = summary.build(out)
     doc = campaign.read_resolved(out)
     name = doc["campaign"]["name"]
