@@ -133,15 +133,21 @@ def reference_run(reference: Path) -> Path:
     return run_dir
 
 
+FIRST_ROW_GAP = 1e-12
+"""The resumed run's stresses against the uninterrupted run's in the first dense row after a restart, of p."""
+
+
 def assert_resumed_as_uninterrupted(run_dir: Path, reference_dir: Path, stage: str, restart: dict, n_snapshots: int):
     """The restarted run against the uninterrupted one: up to the restart, the series of ``stage`` and the snapshots
-    taken before it are the same bits; in the five rows after it, the time is the same.  The stresses of the first
-    row after it differ by no more than the order in which reloaded contacts are summed (measured <= 6e-15 of p in
-    compaction, <= 2.4e-16 in shear, where the rows are 50 steps apart).  Chaos then makes the difference grow
-    (measured: 1.3e-12 of p on the top wall 240 steps after a restart in shear, 4e-12 after 1,000 steps, 1e-3 after
-    7,000, and the run a realization of its own), so the next four rows are held to 1e-9 of p: a state the resume
-    got wrong (a tangential force or a velocity not restored) changes the stress in the first row by the forces it
-    lost, up to 0.4 of the normal ones, orders of magnitude above either bound."""
+    taken before it are the same bits; in the five rows after it, the time is the same.  The stresses part from
+    the order in which reloaded contacts are summed, and chaos makes that grow from the restart on (measured: 1.3e-12
+    of p on the top wall 240 steps after a restart in shear, 4e-12 after 1,000 steps, 1e-3 after 7,000, and the run a
+    realization of its own).  The first row comes 1 to 50 steps after the restart, where the gap has been measured at
+    <= 6e-15 of p in compaction, <= 2.4e-16 in the walls' shear and 1.3e-14 in the cell's (49 steps after; CI,
+    2026-12-18, against the 1e-14 this bound had been, one draw of the walls'): it is held to 1e-12, the growth
+    measured at 240 steps; the next four rows to 1e-9.  A state the resume got wrong (a tangential force or a
+    velocity not restored) changes the stress in the first row by the forces it lost: one contact of the few
+    hundred of these scenes, up to 0.4 of a normal force, is ~1e-3 of p, nine orders above the first bound."""
     ours, theirs = series(run_dir, stage), series(reference_dir, stage)
     steps = ours.index.to_numpy()
     assert steps[0] == theirs.index[0]
@@ -157,7 +163,7 @@ def assert_resumed_as_uninterrupted(run_dir: Path, reference_dir: Path, stage: s
     assert len(after) == 5
     assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
     gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
-    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.iloc[0].max() <= FIRST_ROW_GAP, gap
     assert gap.to_numpy().max() <= 1e-9, gap
     # Every snapshot once: the uninterrupted run's, those exported before the checkpoint bit for bit.
     a, b = snapshot_bytes(run_dir), snapshot_bytes(reference_dir)
@@ -332,10 +338,10 @@ def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path,
     after = steps[steps > restart["step"]][:5]
     assert (ours.loc[after, "time"] == theirs.loc[after, "time"]).all()
     gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
-    # As in the shear (assert_resumed_as_uninterrupted): the first row to the order in which reloaded contacts are
-    # summed, the next four to 1e-9 for chaos (measured <= 6e-15 in several runs, then 1.2e-12 in the fifth row of
-    # one on 2026-12-17: the bound had been one machine's draw).
-    assert gap.iloc[0].max() <= 1e-14, gap
+    # As in the shear (assert_resumed_as_uninterrupted): the first row to FIRST_ROW_GAP, the next four to 1e-9 for
+    # chaos (measured <= 6e-15 in several runs, then 1.2e-12 in the fifth row of one on 2026-12-17: the bound had
+    # been one machine's draw).
+    assert gap.iloc[0].max() <= FIRST_ROW_GAP, gap
     assert gap.to_numpy().max() <= 1e-9, gap
     assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"

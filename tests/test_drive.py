@@ -20,7 +20,7 @@ from granscalp.yade_scripts import checkpoint
 from granscalp import state
 
 from .conftest import copy_packings, engine_info, frozen_when, shared, sweep_summary
-from .test_checkpoints import STRESSES, sealed_in, series, start, stop, sweep
+from .test_checkpoints import FIRST_ROW_GAP, STRESSES, sealed_in, series, start, stop, sweep
 
 # One worker runs the module: its shared fixtures are made there.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("drive")]
@@ -151,9 +151,9 @@ def absorbing_reference(tmp_path_factory, yade_available) -> Path:
 def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(tmp_path, absorbing_reference):
     """The drive's state (running means, estimates, ramp) is in the checkpoint: after kill -9 in the shear the
     resumed run's series is the uninterrupted run's, the first row after the restart to the order in which
-    reloaded contacts are summed (1e-14 of p), the next four to 1e-9 (chaos; test_checkpoints' reasoning).  A drive
-    restarted from scratch (means reset to p W t, the ramp started again) moves the walls by its dashpots' forces
-    at once, orders of magnitude above either bound."""
+    reloaded contacts are summed and the chaos of 1-50 steps (FIRST_ROW_GAP of p), the next four to 1e-9
+    (test_checkpoints' reasoning).  A drive restarted from scratch (means reset to p W t, the ramp started again)
+    moves the walls by its dashpots' forces at once, orders of magnitude above either bound."""
     (reference_dir,) = [p.parent for p in absorbing_reference.glob("*/result.h5")]
     out = tmp_path / "c"
     copy_packings(absorbing_reference, out)
@@ -182,7 +182,7 @@ def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(
     assert len(after) == 5
     gap = (ours.loc[after, STRESSES] - theirs.loc[after, STRESSES]).abs().div(theirs.loc[after, "p"], axis=0)
     print(f"after the restart: {gap.max(axis=1).to_numpy()}")
-    assert gap.iloc[0].max() <= 1e-14, gap
+    assert gap.iloc[0].max() <= FIRST_ROW_GAP, gap
     assert gap.to_numpy().max() <= 1e-9, gap
     info = engine_info(run_dir)
     assert info["drive"]["steps"] == info["shear_steps"]

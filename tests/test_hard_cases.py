@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from granscalp import campaign, config, guards, state, store, sweep
 
@@ -175,7 +176,19 @@ def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path, boundary
 
     out = tmp_path / "hard"
     boundary_set = ["--set", f"loading.boundary={boundary}"]
-    result = invoke("sweep", str(ROOT / "configs" / "hard_cases.yaml"), "--out", str(out), *boundary_set)
+    suite = ROOT / "configs" / "hard_cases.yaml"
+    if boundary == "periodic":
+        # The cell's copy runs the extended-precision case on longdouble: float128 is software arithmetic, and its
+        # 100 disks took 150 s of the cell's 260 core-s here (49,011 compaction steps, the cell's servo, against the
+        # walls' 15,011), the suite's longest job; the walls' copy keeps float128, and longdouble takes the cell
+        # through the same non-double code (minieigenHP's types in the servo and the stress).
+        raw = yaml.safe_load(suite.read_text())
+        builds = raw["sweep"]["zip"]["engine.build"]
+        assert builds.count("float128") == 1
+        raw["sweep"]["zip"]["engine.build"] = ["longdouble" if b == "float128" else b for b in builds]
+        suite = tmp_path / "hard_cases_periodic.yaml"
+        suite.write_text(yaml.safe_dump(raw))
+    result = invoke("sweep", str(suite), "--out", str(out), *boundary_set)
     assert result.exit_code == 1, result.output  # refusals and the blow-up are not completions
     table = pd.read_csv(out / "summary.csv")
     assert len(table) == 11

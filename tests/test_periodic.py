@@ -180,7 +180,7 @@ def test_a_forced_blow_up_is_caught_in_the_cell(tmp_path, yade_available):
 def test_kill_9_mid_shear_in_the_cell_resumes_as_the_uninterrupted_run(tmp_path, reference):
     """The servo's state (its integrals, its last call) is in the checkpoint and the cell in YADE's saved scene:
     after kill -9 in the shear, the resumed run's series and snapshots are the uninterrupted run's as
-    test_checkpoints holds them for walls (bitwise before the restart, 1e-14 of p in the first row after it)."""
+    test_checkpoints holds them for walls (bitwise before the restart, 1e-12 of p in the first row after it)."""
     reference_dir = run_of(reference)
     out = tmp_path / "c"
     copy_packings(reference, out)
