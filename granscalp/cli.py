@@ -28,6 +28,7 @@ from . import (
     plan,
     points,
     psd,
+    scatter,
     state,
     status,
     store,
@@ -186,6 +187,8 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
             f"(up to sweep.max_replicates = {cfg.sweep.max_replicates} each)"
         )
     _emit(pd.DataFrame(preview.rows), "table")
+    if preview.prediction:
+        _print_prediction(cfg, preview.prediction)
     for run_id, reason in current.refused.items():
         click.echo(f"refused {run_id}: {reason}")
     for line in current.note_lines():
@@ -193,6 +196,21 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     click.echo("\n" + "\n".join(_scene_lines(current.runs)))
     for text in preview.backend_text:
         click.echo(text)
+
+
+def _print_prediction(cfg: config.Config, prediction: list[dict]) -> None:
+    """The seeds and core-hours the targets are predicted to need, from the scatter fitted against size."""
+    click.echo(
+        f"prediction for {_targets(cfg)}: the seed sd of (q/p)* at each point's size, {scatter.describe()}; "
+        "the rounds use the scatter the runs measure"
+    )
+    frame = pd.DataFrame(prediction)
+    _emit(frame, "table")
+    known = frame["shear_core_h_predicted"].dropna()
+    click.echo(
+        f"predicted: {int(frame['seeds_predicted'].fillna(0).sum())} runs, {known.sum():.3g} core-hours of shear"
+        + ("" if len(known) == len(frame) else f"; no fit for the drive of {len(frame) - len(known)} points")
+    )
 
 
 def _scene_lines(runs: list[sweep.RunSpec]) -> list[str]:

@@ -32,7 +32,21 @@ from typing import ClassVar, Protocol
 
 import pandas as pd
 
-from . import campaign, config, engine, estimate, launcher, plan, points, progress, slurm, state, summary, sweep
+from . import (
+    campaign,
+    config,
+    engine,
+    estimate,
+    launcher,
+    plan,
+    points,
+    progress,
+    scatter,
+    slurm,
+    state,
+    summary,
+    sweep,
+)
 from .config import Config
 from .errors import ConfigError
 from .plan import Plan
@@ -325,6 +339,8 @@ class Preview:
     calibration: dict = field(default_factory=dict)
     #: Whether it is this machine's (``estimate.machine_check``).
     machine: dict = field(default_factory=dict)
+    #: Per point, the seeds and core-hours its targets are predicted to need (``scatter.predict``; [] without one).
+    prediction: list[dict] = field(default_factory=list)
     #: The backend's text blocks (:meth:`Backend.preview`).
     backend_text: list[str] = field(default_factory=list)
 
@@ -347,13 +363,14 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     current = plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder))
     calibration = estimate.load_calibration()
     machine = estimate.machine_check(calibration)
-    rows = []
+    rows, disks = [], {}
     for r in current.runs:
         row = {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
         if r.run_id in current.refused:  # its grading or box cannot be made: nothing to sample or price
             rows.append(row | {"box_width_dmax": None, "shear_steps": None, "shear_core_h": 0.0})
             continue
         diameters = campaign.diameters_for(r.params)
+        disks[r.run_id] = len(diameters)
         rows.append(
             row
             | {
@@ -362,11 +379,19 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
                 "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),
             }
         )
+    prediction = []
+    if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
+        priced = [r for r in current.runs if r.run_id in disks]
+        core_h = {row["run_id"]: row["shear_core_h"] for row in rows}
+        prediction = scatter.predict(
+            priced, disks, core_h, cfg.sweep.target_ci, cfg.sweep.target_difference_ci, cfg.sweep.max_replicates
+        )
     return Preview(
         folder,
         n_runs,
         current,
         rows=rows,
+        prediction=prediction,
         calibration=calibration,
         machine=machine,
         backend_text=backend.preview(folder, current),

@@ -24,7 +24,7 @@ takes the most any of them asks.  With fewer than 2 completed seeds a point gets
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 from .points import half_width
 from .state import RunState
@@ -151,25 +151,31 @@ def grow_differences(out, target: float, cap: int) -> dict[str, int]:
     sweep, and for points that are no prototype or variant)."""
     from pathlib import Path
 
-    from . import campaign, compare, grading, sweep
+    from . import campaign
 
     if not (Path(out) / "campaign.yaml").is_file():
         return {}
     found = survey(out)
+    counts: dict[str, int] = {}
+    for proto, variant in pairs(run["params"] for run in campaign.read_resolved(out)["runs"]):
+        n_p, n_v = pair_counts(found[proto], found[variant], target, cap)
+        counts[proto] = max(counts.get(proto, 0), n_p)
+        counts[variant] = max(counts.get(variant, 0), n_v)
+    return counts
+
+
+def pairs(params: Iterable[dict]) -> list[tuple[str, str]]:
+    """The (prototype, variant) point ids of the runs' parameters ``params``: per material
+    (``compare.material_key``), its unmodified point outside a device against each other point, as ``compare``
+    pairs them; a material without a prototype gives none."""
+    from . import compare, grading, sweep
+
     roles: dict[str, list] = {}  # material -> [prototype point or None, variant points]
-    for run in campaign.read_resolved(out)["runs"]:
-        key, material = sweep.point_key(run["params"]), compare.material_key(run["params"])
+    for p in params:
+        key, material = sweep.point_key(p), compare.material_key(p)
         entry = roles.setdefault(material, [None, set()])
-        if grading.is_prototype(run["params"]["sample"]):
+        if grading.is_prototype(p["sample"]):
             entry[0] = key
         else:
             entry[1].add(key)
-    counts: dict[str, int] = {}
-    for proto, variants in roles.values():
-        if proto is None:
-            continue
-        for variant in sorted(variants):
-            n_p, n_v = pair_counts(found[proto], found[variant], target, cap)
-            counts[proto] = max(counts.get(proto, 0), n_p)
-            counts[variant] = max(counts.get(variant, 0), n_v)
-    return counts
+    return [(proto, variant) for proto, variants in roles.values() if proto is not None for variant in sorted(variants)]
