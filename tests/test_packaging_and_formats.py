@@ -134,6 +134,18 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert list((tmp_path / "out").glob("*/result.h5"))
+    # The dry run's prediction reads the seed-scatter fit, package data too.
+    dry = subprocess.run(
+        [str(venv / "bin" / "granscalp"), "sweep", "tiny.yaml", "--out", "other", "--dry-run"]
+        + ["--set", "sweep.replicates=2", "--set", "sweep.target_ci=0.02"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert dry.returncode == 0, dry.stdout + dry.stderr
+    assert "prediction for sweep.target_ci 0.02" in dry.stdout
 
 
 def _packing_key_by_hand(params: dict) -> str:
