@@ -98,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         low, high = (f"{a:.2f}" if a is not None else "?" for a in f["alpha_ci95"])
         print(
             f"{d}: sd(N) = {f['sd_1000']:.4f} (N / 1000)^-{f['alpha']:.2f}, alpha 95 % [{low}, {high}], "
-            f"sizes {f['sizes']}, {f['seeds']} seeds"
+            f"sizes {f['sizes']}, {f['seeds']} seeds, goodness of fit p = "
+            + (f"{f['p_fit']:.2g}" if f["p_fit"] is not None else "-")
         )
     if args.write_model:
         model = {"source": f"{args.table} (python -m benchmarks.scatter, {date.today().isoformat()})", **found}

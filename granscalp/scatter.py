@@ -77,7 +77,9 @@ def fit(n_particles, n_seeds, sd) -> dict:
     -------
     dict
         ``sd_1000`` (dimensionless), ``alpha`` and ``alpha_ci95`` (its 95 % profile-likelihood interval; an end
-        beyond [-2, 3] is None), ``sizes``, ``seeds`` (the rows' totals).
+        beyond [-2, 3] is None), ``deviance`` (sum of (n - 1)(r - 1 - ln r), r = s^2 / sd(N)^2) and ``p_fit`` (its
+        chi-square probability of rows - 2 degrees of freedom: a small one says one power law does not describe
+        the rows; None with two rows), ``sizes``, ``seeds`` (the rows' totals).
     """
     n_particles, n_seeds, sd = (np.asarray(v, float) for v in (n_particles, n_seeds, sd))
     if len(set(n_particles.tolist())) < 2 or (n_seeds < 2).any():
@@ -95,10 +97,15 @@ def fit(n_particles, n_seeds, sd) -> dict:
     ends = []
     for edge in (-2.0, 3.0):
         ends.append(float(optimize.brentq(excess, min(alpha, edge), max(alpha, edge))) if excess(edge) > 0 else None)
+    ratio = sd**2 / (math.exp(log_sd_ref) * (n_particles / N_REF) ** -alpha) ** 2
+    deviance = float(np.sum((n_seeds - 1.0) * (ratio - 1.0 - np.log(ratio))))
+    free = len(n_particles) - 2
     return {
         "sd_1000": math.exp(log_sd_ref),
         "alpha": alpha,
         "alpha_ci95": ends,
+        "deviance": deviance,
+        "p_fit": float(stats.chi2.sf(deviance, free)) if free > 0 else None,
         "sizes": sorted({int(n) for n in n_particles}),
         "seeds": int(n_seeds.sum()),
     }

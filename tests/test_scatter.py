@@ -158,3 +158,14 @@ def test_the_dry_run_prints_the_prediction_with_its_total(tmp_path):
     assert not (tmp_path / "c").exists(), "a dry run writes nothing"
     plain = invoke("sweep", str(config_path), "--out", str(tmp_path / "c"), "--dry-run")
     assert "prediction for" not in plain.output, "no target, no prediction"
+
+
+def test_the_goodness_of_fit_tells_a_power_law_from_a_kink():
+    """Rows on one power law fit (p_fit not small); rows with a kink (sd flat from 1,000 disks on, 40 seeds a size)
+    do not."""
+    sizes, seeds = np.array([400, 1000, 2000, 4000, 10000]), np.full(5, 40)
+    on_law = scatter.fit(sizes, seeds, 0.01 * (sizes / 1000.0) ** -0.5)
+    assert on_law["deviance"] == pytest.approx(0.0, abs=1e-8)
+    assert on_law["p_fit"] > 0.99
+    kinked = scatter.fit(sizes, seeds, np.array([0.03, 0.01, 0.01, 0.01, 0.01]))
+    assert kinked["p_fit"] < 0.01
