@@ -111,38 +111,38 @@ def test_pip_install_outside_the_source_tree_runs_a_sweep(tmp_path, yade_availab
     config = tmp_path / "tiny.yaml"
     config.write_text(TINY.read_text())
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    result = subprocess.run(
-        [
-            str(venv / "bin" / "granscalp"),
-            "sweep",
-            "tiny.yaml",
-            "--out",
-            "out",
-            "--set",
-            "sweep.grid.s=[0.5]",
-            "--set",
-            "sample.n_particles=100",
-            "--set",
-            "guards.min_particles=50",
-            *BRIEF_SHEAR,
-        ],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
+
+    def installed_granscalp(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [str(venv / "bin" / "granscalp"), *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+        )
+
+    result = installed_granscalp(
+        "sweep",
+        "tiny.yaml",
+        "--out",
+        "out",
+        "--set",
+        "sweep.grid.s=[0.5]",
+        "--set",
+        "sample.n_particles=100",
+        "--set",
+        "guards.min_particles=50",
+        *BRIEF_SHEAR,
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert list((tmp_path / "out").glob("*/result.h5"))
     # The dry run's prediction reads the seed-scatter fit, package data too.
-    dry = subprocess.run(
-        [str(venv / "bin" / "granscalp"), "sweep", "tiny.yaml", "--out", "other", "--dry-run"]
-        + ["--set", "sweep.replicates=2", "--set", "sweep.target_ci=0.02"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
+    dry = installed_granscalp(
+        "sweep",
+        "tiny.yaml",
+        "--out",
+        "other",
+        "--dry-run",
+        "--set",
+        "sweep.replicates=2",
+        "--set",
+        "sweep.target_ci=0.02",
     )
     assert dry.returncode == 0, dry.stdout + dry.stderr
     assert "prediction for sweep.target_ci 0.02" in dry.stdout
