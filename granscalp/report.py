@@ -102,6 +102,10 @@ HEADINGS = {
 }
 
 
+#: A cell with no value (e.g. the peak's interval of a one-seed point, which has no seed scatter to give one).
+NOT_DEFINED = "\u2013"
+
+
 def _heading(column: str) -> str:
     if column in HEADINGS:
         return HEADINGS[column]
@@ -112,7 +116,7 @@ def _heading(column: str) -> str:
 
 def _table(frame: pd.DataFrame, columns) -> str:
     shown = frame[[c for c in columns if c in frame]].rename(columns=_heading)
-    text = shown.to_html(index=False, escape=True, float_format=lambda v: f"{v:.4g}", na_rep="")
+    text = shown.to_html(index=False, escape=True, float_format=lambda v: f"{v:.4g}", na_rep=NOT_DEFINED)
     return f'<div class="wide">{text}</div>'
 
 
@@ -201,7 +205,8 @@ def build(out: Path) -> str:
         table = table.assign(variant=table["point"].map(labels)).drop(columns=["s", "a", "b"], errors="ignore")
     parts += [
         "<h2>Points</h2><p>Mean over a point's seeds; +- 95 %: the 95 % interval of that mean (seed scatter "
-        "included).</p>",
+        "included).  A point of one seed has no seed scatter: its (q/p)* interval is the run's own time-averaging "
+        f"error, and its other intervals are shown as {NOT_DEFINED}.</p>",
         _table(table, POINT_COLUMNS),
         "<h2>Runs</h2>",
         _table(runs, RUN_COLUMNS),
