@@ -20,6 +20,7 @@ from .cell import cell
 from .common import BASE, OUT, write_table
 from .drive import drive
 from .effects import effects
+from .growth import growth
 from .jobs import jobs
 from .locality import locality
 from .overhead import overhead, overhead_10k
@@ -47,6 +48,7 @@ BENCHMARKS = {
     "drive": drive,
     "cell": cell,
     "locality": locality,
+    "growth": growth,
     "reuse": reuse,
     "reduction": reduction,
     "series": series,
@@ -54,7 +56,7 @@ BENCHMARKS = {
 
 
 #: Run only when named (too long for ``make bench``).
-OPTIONAL = {"scaling_70k", "scaling_30k_s08", "scaling_70k_s08"}
+OPTIONAL = {"scaling_70k", "scaling_30k_s08", "scaling_70k_s08", "growth"}
 
 #: The scene of each benchmark, printed above its tables (the rest: BASE's scene).
 SCENES = {
@@ -73,6 +75,7 @@ SCENES = {
     "drive": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the absorbing walls on one packing",
     "cell": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the periodic cell, each its packing",
     "locality": "a 1,000-disk periodic packing (s = 0.5) tiled to 1,000-64,000 disks, ids random or along x",
+    "growth": "1,000 and 10,000 disks, s = 0.2 and 0.8: the walls' servo against growth, one placement each",
 }
 
 
