@@ -18,8 +18,9 @@ in a run folder prepared by granscalp (``params.json`` and the engine's scripts 
   (at the engine's own 0.01 a growth that keeps correcting the stress never came to rest: 1,000,000 steps at
   300 disks).  Then the configuration (positions, radii, walls) is scaled back by the grown factor to the
   sampled sizes (with constant kn a homothety leaves every stress unchanged; ``radius_rel_error`` is the
-  largest relative difference of a final radius from its sampled one), the 2-D masses are restored, and the
-  engine's compaction finishes the packing as in ``servo``.
+  largest relative difference of a final radius from its sampled one; the masses are the sampled disks'
+  throughout, as ``growParticles(updateMass=False)`` leaves them), and the engine's compaction finishes the
+  packing as in ``servo``.
 
 Either method may run with YADE's global damping DAMPING (NewtonIntegrator.damping, default 0, the scene's
 own) over the whole compaction, growth and servo: a compaction is not measured, and no mean flow crosses the
@@ -86,7 +87,6 @@ class Growth:
 
     def __init__(self):
         rho = float(params["sample"]["density"])
-        self.rho = rho
         self.rate = sequence.kinematics.strain_rate(growth_inertial, seq.d_inertial, rho, p)
         self.tol = float(comp["stress_tolerance"])
         self.factor, self.done, self.start = 1.0, False, 0
@@ -150,13 +150,7 @@ class Growth:
             s = O.bodies[i].state
             s.pos = Vector3(x0 + (s.pos[0] - x0) / factor, y0 + (s.pos[1] - y0) / factor, 0.0)
             s.vel = s.vel / factor
-        utils.growParticles(1.0 / factor, updateMass=False, dynamicOnly=True)
-        for i in grains:
-            b = O.bodies[i]
-            r = b.shape.radius
-            b.state.mass = self.rho * math.pi * r * r * seq.thickness
-            inertia = 0.5 * b.state.mass * r * r
-            b.state.inertia = Vector3(inertia, inertia, inertia)
+        utils.growParticles(1.0 / factor, updateMass=False, dynamicOnly=True)  # masses never changed
         for e in runners:
             e.dead = False
         return steps, factor

@@ -4,7 +4,6 @@ same placed disks (issue 23's lead; ``benchmarks/grown_packing.py``)."""
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import pandas as pd
 
@@ -41,7 +40,7 @@ def growth(sizes=(1000, 10000), spans=(0.2, 0.8), settings=SETTINGS, seed: int =
             (spec,) = sweep.expand(config.from_dict(raw, "growth"))
             for index, (method, inertial, damping, gain, unbalanced) in enumerate(settings):
                 name = f"n{n}_s{s}_{method}_I{inertial:g}_d{damping:g}_g{gain:g}_u{unbalanced:g}"
-                run_dir = Path(OUT / "growth" / name)
+                run_dir = OUT / "growth" / name
                 shutil.rmtree(run_dir, ignore_errors=True)
                 campaign.prepare_run(run_dir, spec, build)
                 args = [str(run_dir.resolve()), method, *(repr(v) for v in (inertial, damping, gain, unbalanced))]
