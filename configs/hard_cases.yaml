@@ -1,26 +1,31 @@
 # The hard corners (issue 6): each case completes with its invariants held, or is refused before it starts
-# with its reason, or (the forced blow-up) is stopped by a guard as unstable.  ~2 min on 2 cores.
+# with its reason, or (the forced blow-up) is stopped by a guard as unstable.  ~1.5 min on 2 cores.
+# Each case is compacted to p and rested to an unbalanced force of 0.05 (not the paper's 0.01: the cases test
+# stability, not the packing's rest) and sheared through 1 % of strain (0.8 % in float128), the steady window
+# from half of it.  The suite and its copy in the cell took 145 CPU-s so, against 217 with the rest to 0.01 and
+# 2 % (1.2 %) of strain (one machine, one run each).
 #
 #  case              s     b   N    kn/(p t)  p (Pa)  I      phi0  build     fixed dt  strain
-#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.012
-#  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.02
-#  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.02
-#  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.02
-#  near-monodisperse 0.02  1   400  1e4       1e4     1e-3   0.5   double    -         0.02
-#  soft (refused)    0.5   1   300  1e2       1e4     1e-3   0.5   double    -         0.02
-#  low confinement   0.5   1   300  1e4       1e2     1e-3   0.5   double    -         0.02
-#  fast (refused)    0.5   1   300  1e4       1e4     0.1    0.5   double    -         0.02
-#  loose start       0.5   1   300  1e4       1e4     1e-3   0.2   double    -         0.02
-#  tiny (refused)    0.5   1   30   1e4       1e4     1e-3   0.5   double    -         0.02
-#  forced blow-up    0.5   1   300  1e4       1e4     1e-3   0.5   double    3.0       0.02
+#  float128          0.5   1   100  1e4       1e4     1e-3   0.5   float128  -         0.008
+#  very stiff        0.5   1   150  1e6       1e4     1e-3   0.5   double    -         0.01
+#  size ratio 19     0.9   1   300  1e4       1e4     1e-3   0.5   double    -         0.01
+#  many fines        0.6   5   400  1e4       1e4     1e-3   0.5   double    -         0.01
+#  near-monodisperse 0.02  1   400  1e4       1e4     1e-3   0.5   double    -         0.01
+#  soft (refused)    0.5   1   300  1e2       1e4     1e-3   0.5   double    -         0.01
+#  low confinement   0.5   1   300  1e4       1e2     1e-3   0.5   double    -         0.01
+#  fast (refused)    0.5   1   300  1e4       1e4     0.1    0.5   double    -         0.01
+#  loose start       0.5   1   300  1e4       1e4     1e-3   0.2   double    -         0.01
+#  tiny (refused)    0.5   1   30   1e4       1e4     1e-3   0.5   double    -         0.01
+#  forced blow-up    0.5   1   300  1e4       1e4     1e-3   0.5   double    3.0       0.01
 #  (the longest first, so that the two jobs end together)
 campaign:
   name: hard_cases
   out: runs/hard_cases
 loading:
-  export_interval: 0.005
+  export_interval: 0.004
 compaction:
   max_steps: 3000000
+  unbalanced_force: 0.05
 execution:
   jobs: 2
   timeout_s: 1500
@@ -35,5 +40,5 @@ sweep:
     sample.initial_solid_fraction: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 0.5, 0.5]
     engine.build:                [float128, double, double, double, double, double, double, double, double, double, double]
     engine.fixed_timestep:       [null, null, null, null, null, null, null, null, null, null, 3.0]
-    loading.axial_strain:        [0.012, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02]
-    loading.steady_state_start:  [0.006, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+    loading.axial_strain:        [0.008, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+    loading.steady_state_start:  [0.004, 0.005, 0.005, 0.005, 0.005, 0.005, 0.005, 0.005, 0.005, 0.005, 0.005]

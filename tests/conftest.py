@@ -23,6 +23,13 @@ ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "configs" / "tiny.yaml"
 
 
+#: The unbalanced force that the packings of tests about a campaign's records, a comparison or a study rest to
+#: (configs/faults.yaml's and hard_cases.yaml's too), not the default 0.01: they need a packing at p, not at rest,
+#: and the rest was ~40 % of a 300-disk compaction's steps (tiny.yaml's two: 19,011 and 26,011 steps to 0.01,
+#: 12,011 and 18,011 to 0.05).  tiny.yaml keeps 0.01: a packing rested to 0.05 still rings, which tests of the
+#: shear's start and first steps see (test_drive's ramped, absorbing start: a start gap of 0.044 against 0.0059).
+REST = 0.05
+
 #: Overrides that make tiny.yaml shorter still (2 % axial strain), for tests of effects and guards.
 SHORT = [
     "--set",

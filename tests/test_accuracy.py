@@ -14,13 +14,13 @@ from scipy import stats
 from granscalp import accuracy, config, sweep
 from granscalp.config import ConfigError
 
-from .conftest import invoke
+from .conftest import REST, invoke
 
 STUDY = {
     "campaign": {"name": "acc"},
     "sample": {"n_particles": 150, "size_span": 0.5},
     "loading": {"axial_strain": 0.02, "export_interval": 0.01, "steady_state_start": 0.01, "inertial_number": 2e-3},
-    "compaction": {"max_steps": 300000},
+    "compaction": {"max_steps": 300000, "unbalanced_force": REST},
     "execution": {"jobs": 2},
     "accuracy": {
         "knobs": {

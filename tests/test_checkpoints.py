@@ -31,19 +31,19 @@ from .test_faults import alive, wait_for
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("checkpoints")]
-# One run of 200 disks sheared to 4 % (about 13,000 steps), a checkpoint every 0.3 s (a dozen or more in the shear;
-# the tests freeze the engine at the checkpoint they need, so they need no more).
+# One run of 200 disks sheared to 2 % (about 6,500 steps; ten snapshots), a checkpoint every 0.3 s (several in the
+# shear; the tests freeze the engine at the checkpoint they need, so they need no more).
 SCENE = [
     "--set",
     "sweep.grid.s=[0.5]",
     "--set",
     "sample.n_particles=200",
     "--set",
-    "loading.axial_strain=0.04",
+    "loading.axial_strain=0.02",
     "--set",
-    "loading.steady_state_start=0.02",
+    "loading.steady_state_start=0.01",
     "--set",
-    "loading.export_interval=0.004",
+    "loading.export_interval=0.002",
     "--set",
     "execution.checkpoint_minutes=0.005",
 ]

@@ -139,7 +139,7 @@ def test_the_drive_acts_in_every_step_of_the_shear_and_only_where_asked(starts):
 
 @pytest.fixture(scope="module")
 def absorbing_reference(tmp_path_factory, yade_available) -> Path:
-    """test_checkpoints' scene (200 disks to 4 %) with a ramped start and absorbing walls, uninterrupted."""
+    """test_checkpoints' scene (200 disks to 2 %) with a ramped start and absorbing walls, uninterrupted."""
 
     def make(folder: Path) -> None:
         done = sweep(folder, *ABSORBING, "--set", "execution.checkpoint_minutes=null")
@@ -173,7 +173,7 @@ def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(
     # of 30,000 apart); both reach it, and up to the shorter run's end the rows are at the same steps.
     n = min(len(ours), len(theirs))
     for folder in (run_dir, reference_dir):
-        assert engine_info(folder)["target"]["stop_strain"] >= 0.04 - 1e-9
+        assert engine_info(folder)["target"]["stop_strain"] >= 0.02 - 1e-9
     steps = ours.index.to_numpy()[:n]
     assert list(steps) == list(theirs.index[:n]), "rows at the same steps, none lost or twice"
     before = steps[steps <= restart["step"]]

@@ -217,7 +217,8 @@ def test_the_hard_case_suite_ends_completed_refused_or_caught(tmp_path, boundary
     # are its edges and their stress the contacts': the gaps are 0 there; test_periodic checks the exports).
     # Component by component: q from the walls leaves out the boundary's shear stress (off-centre wall forces),
     # which at 100 disks is 20 % of q (reported as q_gap_steady, not asserted).
-    # Measured over the seven cases, twice: |p gap| <= 8e-4, |sxx gap| <= 2.1e-3, |syy gap| <= 3.9e-4.
+    # Measured over the seven cases: |p gap| <= 1.1e-3, |sxx gap| <= 2.8e-3, |syy gap| <= 3.9e-4 (1 % of strain,
+    # window from 0.5 %; with 2 % and the window from 1 %, twice: 8e-4, 2.1e-3, 3.9e-4).
     assert (done["p_gap_steady"].abs() < 0.005).all(), done["p_gap_steady"]
     assert (done["sxx_gap_steady"].abs() < 0.01).all(), done["sxx_gap_steady"]
     assert (done["syy_gap_steady"].abs() < 0.005).all(), done["syy_gap_steady"]

@@ -15,7 +15,7 @@ from granscalp.yade_scripts import checkpoint
 
 from granscalp import reduce, state, store
 
-from .conftest import TINY, copy_packings, engine_info, frozen_when, invoke, shared
+from .conftest import REST, TINY, copy_packings, engine_info, frozen_when, invoke, shared
 from .test_checkpoints import (
     STRESSES,
     assert_resumed_as_uninterrupted,
@@ -36,7 +36,7 @@ PRESSURE = 1.0e4  # tiny.yaml's loading.confining_pressure (the default)
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory, yade_available):
-    """test_checkpoints' scene (200 disks sheared to 4 %) in a periodic cell, uninterrupted: its folder."""
+    """test_checkpoints' scene (200 disks sheared to 2 %) in a periodic cell, uninterrupted: its folder."""
 
     def make(folder):
         done = sweep(folder, *PERIODIC, "--set", "execution.checkpoint_minutes=null")
@@ -235,6 +235,7 @@ def test_compare_reads_a_scalping_campaign_run_in_the_cell(tmp_path, yade_availa
     zipped["sample.box_width_in_dmax"] = [4, None]
     zipped["sample.device_width"] = [None, 0.3]
     raw["sweep"].update(zip=zipped, replicates=1)
+    raw["compaction"]["unbalanced_force"] = REST
     path = tmp_path / "scalping.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = tmp_path / "c"

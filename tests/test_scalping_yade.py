@@ -14,7 +14,7 @@ from scipy import stats
 
 from granscalp import compare, grading, store
 
-from .conftest import ROOT, invoke, shared
+from .conftest import REST, ROOT, invoke, shared
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("scalping")]
@@ -28,7 +28,7 @@ def scalping_campaign(tmp_path_factory, yade_available):
     raw["sample"]["grading"] = str(ROOT / "configs" / raw["sample"]["grading"])
     raw["sample"]["min_width_ratio"] = 3.0
     raw["loading"].update(axial_strain=0.01, export_interval=0.005, steady_state_start=0.005)
-    raw["compaction"]["max_steps"] = 300000
+    raw["compaction"].update(max_steps=300000, unbalanced_force=REST)
     zipped = raw["sweep"]["zip"]
     zipped["sample.box_width_in_dmax"] = [4, None, None, None, None]
     zipped["sample.device_width"] = [None, 0.3, 0.3, 0.3, 0.3]
