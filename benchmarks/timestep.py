@@ -8,12 +8,21 @@ from granscalp import config
 
 from .common import BASE, OUT, run_sequentially
 
+#: The factors scanned at each size span (b = 1): each span's from below its edge to past it.
+SCANS = {
+    0.02: (0.28, 0.32, 0.36),
+    0.2: (0.3, 0.35, 0.4),
+    0.5: (0.4, 0.45, 0.5),
+    0.8: (0.45, 0.5, 0.55, 0.6),
+}
 
-def timestep() -> dict[str, pd.DataFrame]:
+
+def timestep(scans: dict[float, tuple[float, ...]] | None = None) -> dict[str, pd.DataFrame]:
     """Blow-up scan of the fixed time-step factor c (dt = c sqrt(m_min / kn)) with the dashpot on: 300 disks,
-    compaction must come to rest within 200,000 steps (an unstable integration never does), then 2 % shear."""
+    compaction must come to rest within 200,000 steps (an unstable integration never does), then 2 % shear;
+    at the size spans and factors of ``scans`` (default :data:`SCANS`)."""
     rows = []
-    for size_span, factors in ((0.02, (0.28, 0.32, 0.36)), (0.2, (0.3, 0.35, 0.4)), (0.5, (0.4, 0.45, 0.5))):
+    for size_span, factors in (scans or SCANS).items():
         for c in factors:
             raw = {
                 **BASE,
