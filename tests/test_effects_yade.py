@@ -10,7 +10,7 @@ import pytest
 
 from granscalp import store
 
-from .conftest import SHORT, snapshot_bytes, sweep_summary
+from .conftest import REST, SHORT, snapshot_bytes, sweep_summary
 
 pytestmark = pytest.mark.slow
 
@@ -50,9 +50,20 @@ def test_gravity_deposits_grains_and_its_absence_leaves_them_in_place(tmp_path, 
 
 
 def test_rolling_resistance_raises_the_steady_shear_strength(tmp_path):
+    """Rolling resistance 0.3 against none, 200 disks to 3 % (the window from 1.5 %).  Measured on tiny.yaml's
+    300 disks to 4 %: (q/p)* 0.315 +- 0.005 against 0.613 +- 0.004, a difference 16x the three combined standard
+    errors asserted, so the smaller scene (a third of the cost) keeps the test's power."""
     out = tmp_path / "c"
     table = sweep(
         out,
+        "--set",
+        "sample.n_particles=200",
+        "--set",
+        "loading.axial_strain=0.03",
+        "--set",
+        "loading.steady_state_start=0.015",
+        "--set",
+        f"compaction.unbalanced_force={REST}",
         "--set",
         "effects.contact_damping=null",
         "--set",
@@ -65,6 +76,7 @@ def test_rolling_resistance_raises_the_steady_shear_strength(tmp_path):
     free = table[table["effects.rolling_resistance"] == 0.0].iloc[0]
     rolling = table[table["effects.rolling_resistance"] == 0.3].iloc[0]
     noise = np.hypot(free["qp_star_sem"], rolling["qp_star_sem"])
+    print(f"(q/p)*: free {free['qp_star']:.3f} +- {free['qp_star_sem']:.3f}, rolling {rolling['qp_star']:.3f}")
     assert rolling["qp_star"] - free["qp_star"] > 3 * noise, (free["qp_star"], rolling["qp_star"], noise)
 
 
