@@ -1,11 +1,12 @@
 """``quasistatic``: the standing wave and the steady state against the shear's start and the walls (issue 22).
 
 Reads campaigns of ``configs/quasistatic.yaml``'s kind (runs that differ in size, ``loading.boundary``,
-``loading.start`` and ``loading.absorber``) and tabulates, per run, from its stored series and snapshots
+``loading.start`` and ``loading.absorber``; ``configs/rest_criterion.yaml``'s differ in the compaction's rest) and
+tabulates, per run, from its stored series and snapshots
 (``granscalp.reduce``, so runs made before a column existed get it too): the wave (``wave_amplitude``,
 ``start_gap_rms``, ``stress_gap_rms`` / ``stress_gap_max``), the time-averaged gaps between contacts and walls,
 the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
-95 % interval, peak, phi, z, a_c, a_ln).  Usage::
+95 % interval, peak, phi, z, a_c, a_ln), and the compaction's steps (0 for a packing the run reused).  Usage::
 
     python -m benchmarks.quasistatic runs/quasistatic [more campaigns or --csv tables ...] [--csv out.csv]
         [--reference ramp/0.4]
@@ -22,7 +23,7 @@ import numpy as np
 import pandas as pd
 from granscalp.yade_scripts import steady
 
-from granscalp import campaign, points, reduce, store
+from granscalp import campaign, config, points, reduce, store
 
 COLUMNS = [
     "n",
@@ -33,6 +34,7 @@ COLUMNS = [
     "memory",
     "kappa",
     "inertial_number",
+    "rest",
     "wave_amplitude",
     "wave_band_amplitude",
     "start_gap_rms",
@@ -52,6 +54,7 @@ COLUMNS = [
     "a_c",
     "a_ln",
     "shear_s",
+    "compaction_steps",
 ]
 
 
@@ -75,6 +78,7 @@ def run_row(run_dir: Path) -> dict:
         "memory": params["loading"]["absorber_memory"],
         "kappa": params["material"]["stiffness_level"],
         "inertial_number": params["loading"]["inertial_number"],
+        "rest": params["compaction"]["unbalanced_force"],
         **{k: out.get(k) for k in COLUMNS if k in out},
         "lateral_gap": out["lateral_stress"] / pressure - 1.0,
         "period_measured_steps": out["wave_period_steps"],
@@ -82,11 +86,12 @@ def run_row(run_dir: Path) -> dict:
         "period_estimated_engine": drive.get("wave_period_estimate_steps"),
         "qp_star_ci95": steady.Z95 * out["qp_star_sem"],
         "shear_s": info["timings"].get("shear_s"),
+        "compaction_steps": info.get("compaction_steps"),
     }
 
 
 #: What makes a run a run of its own: its size, its setting and its seed.
-RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "seed"]
+RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "rest", "seed"]
 
 
 def table(*sources: Path) -> pd.DataFrame:
@@ -101,29 +106,42 @@ def table(*sources: Path) -> pd.DataFrame:
             rows = [run_row(p.parent) for p in sorted(source.glob("*/result.h5"))]
             frames.append(pd.DataFrame(rows, columns=COLUMNS))
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
+    frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
     frame = frame.drop_duplicates(RUN_KEYS, keep="last")
-    ascending = [True, False, True, True, True, True, False, True]
+    ascending = [True, False, True, True, True, True, False, True, True]
     return frame.sort_values(RUN_KEYS, ascending=ascending, na_position="first").reset_index(drop=True)
 
 
 #: The quantities whose seed-by-seed differences ``main`` prints (the README's bias tables).
-DIFFERENCES = ("qp_star", "qp_peak", "solid_fraction", "z", "a_c", "a_ln", "wave_band_amplitude", "stress_gap_rms")
+DIFFERENCES = (
+    "qp_star",
+    "qp_peak",
+    "solid_fraction",
+    "z",
+    "a_c",
+    "a_ln",
+    "wave_band_amplitude",
+    "stress_gap_rms",
+    "start_gap_rms",
+    "compaction_steps",
+)
 
 
-#: The demo's numerical settings (``material.stiffness_level``, ``loading.inertial_number``): a run at others says so
-#: in its setting's name.
-NUMERICS = {"kappa": 1.0e4, "inertial_number": 1.0e-3}
+#: The demo's numerical settings (``material.stiffness_level``, ``loading.inertial_number``,
+#: ``compaction.unbalanced_force``): a run at others says so in its setting's name.
+NUMERICS = {"kappa": 1.0e4, "inertial_number": 1.0e-3, "rest": config.Compaction().unbalanced_force}
 
 
 def setting(frame: pd.DataFrame) -> pd.Series:
     """Each run's setting, named as in the README's tables: ``start/absorber`` for walls (``impulsive/none`` the
-    paper's; ``/memory m`` where the absorber's memory is not 2), ``periodic`` for the cell, then ``kappa k`` and
-    ``I i`` where they are not the demo's."""
+    paper's; ``/memory m`` where the absorber's memory is not 2), ``periodic`` for the cell, then ``kappa k``,
+    ``I i`` and ``rest r`` (the compaction's unbalanced force) where they are not the demo's."""
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
     key = key.where(frame["boundary"] == "walls", frame["boundary"])
     key = key + frame["kappa"].map(lambda k: "" if k == NUMERICS["kappa"] else f"/kappa {k:g}")
-    return key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")
+    key = key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")
+    return key + frame["rest"].map(lambda r: "" if r == NUMERICS["rest"] else f"/rest {r:g}")
 
 
 def differences(frame: pd.DataFrame, column: str = "qp_star", reference: str = "impulsive/none") -> pd.DataFrame:
@@ -131,7 +149,7 @@ def differences(frame: pd.DataFrame, column: str = "qp_star", reference: str = "
     impulsive start, no absorber), seed by seed: per size and setting, the mean difference, its seed-to-seed sd and
     the 95 % interval t_{0.975, n-1} sd / sqrt(n) (``points.t95``).  Walls of a seed share its packing (the start,
     the absorber and I are shear-only); a periodic cell's seed, or one at another kappa, has the same disks,
-    compacted anew."""
+    compacted anew; one at another rest is the same compaction stopped at another unbalanced force."""
     rows = []
     frame = frame.assign(boundary=setting(frame))
     for n, group in frame.groupby("n"):

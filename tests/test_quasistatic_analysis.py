@@ -39,3 +39,18 @@ def test_tables_written_in_two_sessions_pair_by_seed_and_a_run_found_twice_count
     assert d["seeds"] == 4
     assert d["d_qp_star"] == pytest.approx(expected.mean())
     assert d["ci95"] == pytest.approx(points.t95(3) * expected.std(ddof=1) / 2.0)
+
+
+def test_a_run_at_another_rest_is_a_setting_of_its_own_and_an_older_table_has_the_default_rest(tmp_path):
+    """configs/rest_criterion.yaml's runs differ only in the compaction's unbalanced force: each rest is a setting
+    (``/rest r`` where it is not the default), paired by seed with the default's; a table written before the
+    column existed reads as the default rest, so its rows stay the default's setting."""
+    old = pd.DataFrame(rows(PAPER, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "rest"])
+    old.to_csv(tmp_path / "old.csv", index=False)
+    loose = pd.DataFrame(rows({**PAPER, "rest": 0.05}, [0.32, 0.34]), columns=quasistatic.COLUMNS)
+    loose.to_csv(tmp_path / "loose.csv", index=False)
+    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "loose.csv")
+    assert sorted(quasistatic.setting(frame).unique()) == ["impulsive/none", "impulsive/none/rest 0.05"]
+    d = quasistatic.differences(frame).set_index("boundary").loc["impulsive/none/rest 0.05"]
+    assert d["seeds"] == 2
+    assert d["d_qp_star"] == pytest.approx(0.025)
