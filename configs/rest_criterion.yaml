@@ -7,6 +7,9 @@
 # its reading in BENCHMARKS.md "How much rest the shear needs", the rows in docs/measurements/rest_criterion.csv.
 #   granscalp sweep configs/rest_criterion.yaml
 #   python -m benchmarks.quasistatic runs/rest_criterion      # rows, and each rest against 0.01 seed by seed
+#   granscalp sweep configs/rest_criterion.yaml --set loading.start=ramp --set loading.absorber=0.4 \
+#       --out runs/rest_criterion_absorbing                  # the same with the absorbing walls (18 min)
+#   python -m benchmarks.quasistatic runs/rest_criterion_absorbing --reference ramp/0.4
 campaign:
   name: rest_criterion
   out: runs/rest_criterion
