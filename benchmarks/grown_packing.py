@@ -104,8 +104,9 @@ class Growth:
 
     def step(self):
         """One call: stop when the contact stress is p and the packing at rest, else grow (or shrink) every disk
-        by d ln(factor) = clip(GAIN (p - s) / K, +- rate n dt): a quarter of the stress error an affine sample
-        would correct (K from :meth:`modulus`, every 100 calls), at most the inertial number's rate.  A growth
+        by d ln(factor) = clip(GAIN (p - s) / K, +- rate n dt): GAIN times the growth that would correct the
+        stress error in an affine sample (K from :meth:`modulus`, every 100 calls; 2 in the measured settings,
+        the default 0.25 reached p in 54,000 steps at 300 disks), at most the inertial number's rate.  A growth
         at the rate alone, proportional to the error, oscillated without end at I = 0.03 (300 and 1,000 disks):
         its gain, ~ n I sqrt(kappa) / 4, was 7.5.  The contact stress, not the walls', is the feedback: growth
         loads every contact at once, and the walls hear of it a wave's transit later."""
