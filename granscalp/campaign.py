@@ -107,6 +107,16 @@ def campaign_section(out: Path, name: str, cls: type) -> dict:
     return section or dataclasses.asdict(cls())
 
 
+def packing_path(out: Path, spec: RunSpec, key: str | None = None) -> Path:
+    """Where ``spec``'s compacted packing is kept (absolute): with ``compaction.reuse``, the campaign's
+    ``packings/<key>.yade.gz``, shared by every run that differs from it only in shear keys; else the run's own
+    file.  ``key``: the preparation key, if already computed."""
+    if not spec.params["compaction"]["reuse"]:
+        return (Path(out) / spec.run_id / contract.OWN_PACKING_FILE).resolve()
+    key = key or scene.preparation_key(spec.params, engine.script_hash())
+    return (Path(out) / PACKINGS / f"{key}.yade.gz").resolve()
+
+
 def engine_input(out: Path, spec: RunSpec) -> dict:
     """Everything the engine reads for ``spec``: parameters, diameters, scene, packing and guards; exactly the
     keys of ``contract.ENGINE_INPUT_KEYS``, every value resolved."""
@@ -122,9 +132,7 @@ def engine_input(out: Path, spec: RunSpec) -> dict:
         "packing": {
             "key": key,
             "reuse": spec.params["compaction"]["reuse"],
-            "path": str((Path(out) / PACKINGS / f"{key}.yade.gz").resolve())
-            if spec.params["compaction"]["reuse"]
-            else str((Path(out) / spec.run_id / contract.OWN_PACKING_FILE).resolve()),
+            "path": str(packing_path(out, spec, key)),
         },
     }
     if sorted(data) != sorted(contract.ENGINE_INPUT_KEYS):

@@ -5,6 +5,11 @@ what to run is ``plan``'s, running a campaign (lock, rounds, summary) is
 ``execute``'s, showing progress is the reporter's (given by the local
 backend).  While an engine runs, its run lock is held, so no other process
 (a second sweep, a Slurm task) can start the same run.
+
+Runs that share a packing (``compaction.reuse``: they differ only in shear keys) are started one at a time
+until it is made: the others would only wait on the packing's lock in their engines, holding a slot that
+another run could compute in.  Runs holding a checkpoint start first, so a run whose compaction was
+checkpointed goes on making its packing rather than a run sharing it making it again from nothing.
 """
 
 from __future__ import annotations
@@ -141,6 +146,23 @@ def abandon(job: Job, reason: str) -> dict:
         job.lock.release()
 
 
+def resumed_first(specs: list[RunSpec], out: Path) -> list[RunSpec]:
+    """``specs`` with the runs that hold a checkpoint first, the plan's order kept otherwise."""
+    return sorted(specs, key=lambda spec: not checkpoint.sequence(str(Path(out) / spec.run_id)))
+
+
+def next_startable(queue: deque, active: dict[str, Job], packings: dict[str, Path]) -> RunSpec | None:
+    """Take from ``queue`` the first run not waiting for a packing that an active job is making (``packings``:
+    each run's packing file, :func:`campaign.packing_path`); None if every queued run waits."""
+    making = {packings[run_id] for run_id in active}
+    for i, spec in enumerate(queue):
+        path = packings[spec.run_id]
+        if path not in making or path.exists():
+            del queue[i]
+            return spec
+    return None
+
+
 def run_local(
     specs: list[RunSpec],
     out: Path,
@@ -149,14 +171,18 @@ def run_local(
     timeout_s: float | None = None,
     poll_s: float = 0.5,
 ) -> dict[str, dict]:
-    """Run ``specs`` (already planned), ``jobs`` at a time; return their final states."""
-    queue = deque(specs)
+    """Run ``specs`` (already planned), ``jobs`` at a time, those sharing a packing one at a time until it is
+    made, those holding a checkpoint first; return their final states."""
+    queue = deque(resumed_first(specs, out))
+    packings = {spec.run_id: campaign.packing_path(out, spec) for spec in specs}
     active: dict[str, Job] = {}
     final: dict[str, dict] = {}
     try:
         while queue or active:
             while queue and len(active) < jobs:
-                spec = queue.popleft()
+                spec = next_startable(queue, active, packings)
+                if spec is None:
+                    break
                 job = start_run(spec, out)
                 if job is None:
                     final[spec.run_id] = {"status": RunState.RUNNING, "reason": HELD}

@@ -24,7 +24,8 @@ import pandas as pd
 import pytest
 from granscalp.yade_scripts import checkpoint, contract
 
-from granscalp import engine, state, store
+from granscalp import campaign, config, engine, state, store
+from granscalp import sweep as expansion
 
 from .conftest import BRIEF_SHEAR, TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
 from .test_faults import alive, wait_for
@@ -345,6 +346,45 @@ def test_kill_9_mid_compaction_resumes_the_compaction_where_it_stopped(tmp_path,
     assert gap.to_numpy().max() <= 1e-9, gap
     assert pd.read_csv(out / "summary.csv").iloc[0]["restarts"] == 1
     assert not (run_dir / checkpoint.FOLDER).exists(), "a completed run keeps no checkpoint"
+
+
+def test_a_resumed_compaction_makes_the_packing_a_run_sharing_it_waits_for(tmp_path, yade_available):
+    """Two runs share a packing (they differ in I only).  The second in the plan is killed at a compaction
+    checkpoint; the sweep of both, two at a time, starts it first and it goes on making the packing, while the
+    other starts only once the packing is made, and reuses it.  (Before, both started: the first in the plan took
+    the packing's lock and compacted from nothing while the resumed one waited, its compaction lost.)"""
+    out = tmp_path / "c"
+    rates = [0.001, 0.002]
+    grid = "sweep.grid={s: [0.5], loading.inertial_number: %s}"
+    both = ("--set", grid % rates, "--set", "execution.jobs=2", *BRIEF_SHEAR)
+    overrides = [v for v in (*SCENE, *both) if v != "--set"]
+    first, second = expansion.expand(config.load(TINY, overrides))
+    shared_packing = campaign.packing_path(out, first)
+    assert campaign.packing_path(out, second) == shared_packing
+    assert second.params["loading"]["inertial_number"] == rates[1]
+
+    def condition(run_dir: Path):
+        found = compacting(run_dir) and sealed_in("compaction")(run_dir)
+        return found if found and found["step"] > 0 else None
+
+    alone = ("--set", grid % rates[1:], *BRIEF_SHEAR)
+    proc = start(out, *alone)
+    run_dir, pid, found = frozen_when(proc, out, condition, what="a compaction checkpoint")
+    stop(proc, pid, signal.SIGKILL)
+    assert run_dir.name == second.run_id
+    assert not (out / first.run_id).exists()
+    assert not shared_packing.exists()
+    resumed = sweep(out, *both)
+    assert resumed.returncode == 0, resumed.stderr
+    made, reused = engine_info(out / second.run_id), engine_info(out / first.run_id)
+    assert made["packing"] == "made", made["packing"]
+    (restart,) = made["restarts"]
+    assert (restart["checkpoint"], restart["stage"], restart["step"]) == (found["seq"], "compaction", found["step"])
+    assert reused["packing"] == "reused", reused["packing"]
+    assert reused["restarts"] == []
+    # The other run was started (its engine input written) after the packing was (renamed into place once whole).
+    assert (out / first.run_id / contract.PARAMS_FILE).stat().st_mtime >= shared_packing.stat().st_mtime
+    assert sorted(pd.read_csv(out / "summary.csv")["restarts"]) == [0, 1]
 
 
 def signalled_in(out: Path, stage: str, *extra: str) -> tuple[Path, dict]:

@@ -204,3 +204,30 @@ def test_the_plan_notes_the_papers_walls_where_their_wave_is_not_quasi_static(tm
     result = CliRunner().invoke(main, ["sweep", str(TINY), "--set", at, "--dry-run", "--out", str(tmp_path / "c")])
     assert result.exit_code == 0, result.output
     assert result.output.count("note: loading.start: impulsive") == 1
+
+
+def test_runs_sharing_a_packing_wait_for_the_one_making_it_and_checkpointed_runs_start_first(tmp_path):
+    """The local launcher's choice of the next run (the engine-side of it: test_checkpoints)."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from granscalp.yade_scripts import checkpoint
+
+    specs = [SimpleNamespace(run_id=name) for name in ("a1", "a2", "b1", "own")]
+    shared, other = tmp_path / "packings" / "A.yade.gz", tmp_path / "packings" / "B.yade.gz"
+    packings = {"a1": shared, "a2": shared, "b1": other, "own": tmp_path / "own" / "packing.yade.gz"}
+    (tmp_path / "b1" / checkpoint.FOLDER / "0001").mkdir(parents=True)
+    assert [s.run_id for s in launcher.resumed_first(specs, tmp_path)] == ["b1", "a1", "a2", "own"]
+    queue = deque(specs[1:])
+    active = {"a1": object()}  # started first: making A
+    assert launcher.next_startable(queue, active, packings).run_id == "b1"  # a2 waits for A
+    active["b1"] = object()
+    assert launcher.next_startable(queue, active, packings).run_id == "own"
+    assert launcher.next_startable(queue, active, packings) is None
+    assert [s.run_id for s in queue] == ["a2"]
+    shared.parent.mkdir()
+    shared.write_bytes(b"")  # A is made: a2 reuses it
+    assert launcher.next_startable(queue, active, packings).run_id == "a2"
+    assert not queue
+    queue = deque([specs[1]])
+    assert launcher.next_startable(queue, {}, packings).run_id == "a2"  # nobody makes A: a2 makes it
