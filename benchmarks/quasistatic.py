@@ -6,7 +6,8 @@ tabulates, per run, from its stored series and snapshots
 (``granscalp.reduce``, so runs made before a column existed get it too): the wave (``wave_amplitude``,
 ``start_gap_rms``, ``stress_gap_rms`` / ``stress_gap_max``), the time-averaged gaps between contacts and walls,
 the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
-95 % interval, peak, phi, z, a_c, a_ln), and the compaction's steps (0 for a packing the run reused).  Usage::
+95 % interval, peak, phi, z, a_c, a_ln), and the steps of the compaction that made the run's packing (whichever
+run made it).  Usage::
 
     python -m benchmarks.quasistatic runs/quasistatic [more campaigns or --csv tables ...] [--csv out.csv]
         [--reference ramp/0.4]
@@ -86,7 +87,7 @@ def run_row(run_dir: Path) -> dict:
         "period_estimated_engine": drive.get("wave_period_estimate_steps"),
         "qp_star_ci95": steady.Z95 * out["qp_star_sem"],
         "shear_s": info["timings"].get("shear_s"),
-        "compaction_steps": info.get("compaction_steps"),
+        "compaction_steps": info["preparation"].get("compaction_steps"),  # the packing's, made here or reused
     }
 
 
