@@ -4,6 +4,8 @@
 # every stage, the dashpot on.  As in the benchmark, "unstable" is a compaction that never comes to rest (within
 # compaction.max_steps) or a guard that trips.
 #   granscalp sweep configs/timestep_stability.yaml        # 4 runs, one at a time
+# Measured 2026-12-20 (BENCHMARKS.md, time-step stability): c = 0.5 at b = 1 never came to rest (stable at 300
+# disks); 0.45 (--set 'sweep.grid={s: [0.8], b: [1.0], engine.fixed_timestep: [0.45]}') did, in 49,511 steps.
 campaign:
   name: timestep_stability
   out: runs/timestep_stability
