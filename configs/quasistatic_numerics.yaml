@@ -1,10 +1,12 @@
 # The two numerical choices the accuracy study could not resolve at 400 disks, at 4,000 disks with the absorbing
 # walls (issue 22): the stiffness level kappa = kn / (p t) at 1e3 and 1e5 and the inertial number I at 5e-4, each
-# against configs/quasistatic_bias.yaml's absorbing walls at 4,000 disks (kappa 1e4, I 1e-3), seed by seed.  I is
-# shear-only, so the I = 5e-4 run of a seed shears that seed's packing (copy runs/quasistatic_bias_4000/packings
-# in first); a kappa run compacts the seed's disks at its own stiffness.  s = 0.5, b = 1, to 15 %, window from 8 %.
-#   granscalp sweep configs/quasistatic_numerics.yaml                   # 30 runs, resumable (kappa 1e5: ~3x steps)
-#   python -m benchmarks.quasistatic runs/quasistatic_bias_4000 runs/quasistatic_numerics --reference ramp/0.4
+# against the reference setting (kappa 1e4, I 1e-3: configs/quasistatic_bias.yaml's absorbing walls at 4,000
+# disks), seed by seed; the reference is in the sweep (the first campaign's folder, runs/quasistatic_bias_4000,
+# did not survive its machine).  I is shear-only, so a seed's I = 5e-4 run shears the reference's packing (the
+# local launcher compacts it once, then starts the other); a kappa run compacts the seed's disks at its own
+# stiffness.  s = 0.5, b = 1, to 15 %, window from 8 %.
+#   granscalp sweep configs/quasistatic_numerics.yaml                   # 40 runs, resumable (kappa 1e5: ~3x steps)
+#   python -m benchmarks.quasistatic runs/quasistatic_numerics --reference ramp/0.4
 campaign:
   name: quasistatic_numerics
   out: runs/quasistatic_numerics
@@ -25,6 +27,6 @@ execution:
   checkpoint_minutes: 10
 sweep:
   zip:
-    material.stiffness_level: [1.0e3, 1.0e5, 1.0e4]
-    loading.inertial_number: [1.0e-3, 1.0e-3, 5.0e-4]
+    material.stiffness_level: [1.0e3, 1.0e5, 1.0e4, 1.0e4]
+    loading.inertial_number: [1.0e-3, 1.0e-3, 5.0e-4, 1.0e-3]
   replicates: 10
