@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -126,3 +127,20 @@ def test_config_strings_are_data_not_code(tmp_path):
     assert not marker.exists()
     with pytest.raises(ConfigError):
         config.load(write(tmp_path, BASE + "sample:\n  seed: !!python/object/apply:os.system ['true']\n"))
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted((Path(__file__).resolve().parent.parent / "configs").glob("*.yaml")),
+    ids=lambda p: p.name,
+)
+def test_every_shipped_config_validates_and_expands(path):
+    """A config the README or a measurement names must load as it is shipped (a renamed key or a value out of
+    range fails here, not in a user's first sweep) and expand to as many runs as the sweep counts."""
+    from granscalp import sweep
+
+    cfg = config.load(path)
+    runs = sweep.expand(cfg)
+    assert runs
+    assert len(runs) == sweep.count(cfg)
+    assert len({r.run_id for r in runs}) == len(runs)
