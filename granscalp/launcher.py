@@ -151,13 +151,22 @@ def resumed_first(specs: list[RunSpec], out: Path) -> list[RunSpec]:
     return sorted(specs, key=lambda spec: not checkpoint.sequence(str(Path(out) / spec.run_id)))
 
 
+#: The stage a queued run shows while an active job makes the packing it shares.
+WAITING = "waiting for its packing"
+
+
+def waits_for_packing(spec: RunSpec, active: dict[str, Job], packings: dict[str, Path]) -> bool:
+    """True while an active job is making the packing ``spec`` shares (``packings``: each run's packing file,
+    :func:`campaign.packing_path`)."""
+    path = packings[spec.run_id]
+    return not path.exists() and any(packings[run_id] == path for run_id in active)
+
+
 def next_startable(queue: deque, active: dict[str, Job], packings: dict[str, Path]) -> RunSpec | None:
-    """Take from ``queue`` the first run not waiting for a packing that an active job is making (``packings``:
-    each run's packing file, :func:`campaign.packing_path`); None if every queued run waits."""
-    making = {packings[run_id] for run_id in active}
+    """Take from ``queue`` the first run not waiting for its packing (:func:`waits_for_packing`); None if every
+    queued run waits."""
     for i, spec in enumerate(queue):
-        path = packings[spec.run_id]
-        if path not in making or path.exists():
+        if not waits_for_packing(spec, active, packings):
             del queue[i]
             return spec
     return None
@@ -177,6 +186,7 @@ def run_local(
     packings = {spec.run_id: campaign.packing_path(out, spec) for spec in specs}
     active: dict[str, Job] = {}
     final: dict[str, dict] = {}
+    waiting: set[str] = set()
     try:
         while queue or active:
             while queue and len(active) < jobs:
@@ -189,6 +199,15 @@ def run_local(
                     reporter.run_done(spec.run_id, final[spec.run_id])
                     continue
                 active[spec.run_id] = job
+            # A free slot and runs left: each of them waits for its packing.  Said once; its engine's progress
+            # replaces it when it starts.
+            for spec in queue if len(active) < jobs else ():
+                if spec.run_id not in waiting:
+                    waiting.add(spec.run_id)
+                    target = spec.params["loading"]["axial_strain"]
+                    reporter.run_update(
+                        spec.run_id, {"stage": WAITING, "step": 0, "axial_strain": 0.0, "target_strain": target}
+                    )
             time.sleep(poll_s)
             for run_id, job in list(active.items()):
                 code = job.process.poll()

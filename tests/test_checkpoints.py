@@ -24,7 +24,7 @@ import pandas as pd
 import pytest
 from granscalp.yade_scripts import checkpoint, contract
 
-from granscalp import campaign, config, engine, state, store
+from granscalp import campaign, config, engine, launcher, state, store
 from granscalp import sweep as expansion
 
 from .conftest import BRIEF_SHEAR, TINY, WAIT_S, copy_packings, engine_info, frozen_when, shared, snapshot_bytes
@@ -376,6 +376,7 @@ def test_a_resumed_compaction_makes_the_packing_a_run_sharing_it_waits_for(tmp_p
     assert not shared_packing.exists()
     resumed = sweep(out, *both)
     assert resumed.returncode == 0, resumed.stderr
+    assert f"{first.run_id}: {launcher.WAITING}" in resumed.stderr  # the user is told why it has not started
     made, reused = engine_info(out / second.run_id), engine_info(out / first.run_id)
     assert made["packing"] == "made", made["packing"]
     (restart,) = made["restarts"]
