@@ -93,6 +93,8 @@ def run_row(run_dir: Path) -> dict:
 
 #: What makes a run a run of its own: its size, its setting and its seed.
 RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "rest", "seed"]
+#: The keys of ``RUN_KEYS`` a table lists from the largest down (walls before the cell, I = 1e-3 before 5e-4).
+DESCENDING = {"boundary", "inertial_number"}
 
 
 def table(*sources: Path) -> pd.DataFrame:
@@ -109,7 +111,7 @@ def table(*sources: Path) -> pd.DataFrame:
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
     frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
     frame = frame.drop_duplicates(RUN_KEYS, keep="last")
-    ascending = [True, False, True, True, True, True, False, True, True]
+    ascending = [key not in DESCENDING for key in RUN_KEYS]
     return frame.sort_values(RUN_KEYS, ascending=ascending, na_position="first").reset_index(drop=True)
 
 
@@ -130,7 +132,11 @@ DIFFERENCES = (
 
 #: The demo's numerical settings (``material.stiffness_level``, ``loading.inertial_number``,
 #: ``compaction.unbalanced_force``): a run at others says so in its setting's name.
-NUMERICS = {"kappa": 1.0e4, "inertial_number": 1.0e-3, "rest": config.Compaction().unbalanced_force}
+NUMERICS = {
+    "kappa": config.Material().stiffness_level,
+    "inertial_number": config.Loading().inertial_number,
+    "rest": config.Compaction().unbalanced_force,
+}
 
 
 def setting(frame: pd.DataFrame) -> pd.Series:

@@ -201,13 +201,13 @@ def run_local(
                 active[spec.run_id] = job
             # A free slot and runs left: each of them waits for its packing.  Said once; its engine's progress
             # replaces it when it starts.
-            for spec in queue if len(active) < jobs else ():
-                if spec.run_id not in waiting:
-                    waiting.add(spec.run_id)
-                    target = spec.params["loading"]["axial_strain"]
-                    reporter.run_update(
-                        spec.run_id, {"stage": WAITING, "step": 0, "axial_strain": 0.0, "target_strain": target}
-                    )
+            held = [spec for spec in queue if spec.run_id not in waiting] if len(active) < jobs else []
+            for spec in held:
+                waiting.add(spec.run_id)
+                target = spec.params["loading"]["axial_strain"]
+                reporter.run_update(
+                    spec.run_id, {"stage": WAITING, "step": 0, "axial_strain": 0.0, "target_strain": target}
+                )
             time.sleep(poll_s)
             for run_id, job in list(active.items()):
                 code = job.process.poll()
