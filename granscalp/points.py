@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import special
 
 from . import campaign, grading, summary
 from .state import RunState, write_atomic
@@ -34,7 +33,9 @@ STATE_QUANTITIES = ("solid_fraction", "z", "a_c", "a_ln", "a_fn", "a_ft")
 
 def t95(df: float) -> float:
     """Student's t quantile t_{0.975, df} (``scipy.special.stdtrit``, equal to ``scipy.stats.t.ppf`` to the bit;
-    scipy.stats would add about a second to every command's start)."""
+    scipy.stats would add about a second to every command's start, scipy.special at import half a second)."""
+    from scipy import special
+
     return float(special.stdtrit(df, 0.975))
 
 

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
 
 
 class GradingCurve:
@@ -110,6 +109,8 @@ class BetaCurve(GradingCurve):
 
     def h(self, d: np.ndarray) -> np.ndarray:
         """Cumulative area fraction finer than d (eq. 3), dimensionless."""
+        from scipy import special  # here, as in points.t95: scipy at import is half a second of every command
+
         return special.betainc(self.shape_a, self.shape_b, self.reduced(d))
 
 

@@ -26,7 +26,6 @@ import math
 from importlib import resources
 
 import numpy as np
-from scipy import optimize, stats
 
 from .points import welch_half_width
 
@@ -81,6 +80,8 @@ def fit(n_particles, n_seeds, sd) -> dict:
         chi-square probability of rows - 2 degrees of freedom: a small one says one power law does not describe
         the rows; None with two rows), ``sizes``, ``seeds`` (the rows' totals).
     """
+    from scipy import optimize, stats  # here: scipy.stats is about a second of every command's start
+
     n_particles, n_seeds, sd = (np.asarray(v, float) for v in (n_particles, n_seeds, sd))
     if len(set(n_particles.tolist())) < 2 or (n_seeds < 2).any():
         raise ValueError("the scatter's fit needs two sizes or more, each of two seeds or more")

@@ -24,7 +24,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import special
 
 from .yade_scripts.steady import autocorrelation_time, mean_error, mser_start
 
@@ -38,6 +37,8 @@ DRIFT_BATCHES = 5
 
 def drift_threshold(batches: int = DRIFT_BATCHES) -> float:
     """The two-sided 5 % threshold of the batch-means drift test: t_{0.975, batches - 2}."""
+    from scipy import special  # here, as in points.t95
+
     return float(special.stdtrit(batches - 2, 0.975))
 
 

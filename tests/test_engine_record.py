@@ -14,7 +14,7 @@ import pytest
 
 from granscalp import store
 
-from .conftest import SHORT, shared, sweep_summary
+from .conftest import REST, SHORT, shared, sweep_summary
 
 # One worker runs the module: its shared fixture is made there, and no other worker waits idle for it.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("record")]
@@ -28,6 +28,8 @@ def thread_sweep(tmp_path_factory, yade_available):
             *SHORT,
             "--set",
             "sample.n_particles=100",
+            "--set",  # a packing at p, not at rest: what is recorded needs no rest either
+            f"compaction.unbalanced_force={REST}",
             "--set",  # a short shear: what is recorded needs no length, and a 2-thread engine beside another
             "loading.axial_strain=0.006",  # test's crawls (OpenMP threads wait on each other every step)
             "--set",

@@ -195,3 +195,17 @@ def test_the_engine_input_has_exactly_the_contract_s_keys_and_the_engine_refuses
     assert "expected keys" in done.stderr, done.stderr
     assert "'guards'" in done.stderr, done.stderr
     assert not (run_dir / contract.PROGRESS_FILE).exists()
+
+
+def test_the_command_line_starts_without_the_slow_scientific_imports():
+    """Every `granscalp` command, every Slurm task and every test that drives the CLI as a process pays its start.
+    scipy.stats (and scipy.special, .optimize, .interpolate, matplotlib) are imported where used: measured on the
+    VM of 2026-12-20, `granscalp --help` took 1.8 CPU-s with scipy.stats at import, 0.85 without."""
+    code = (
+        "import sys\n"
+        "from granscalp import cli\n"
+        "print(sorted(m for m in ('scipy.stats', 'scipy.special', 'scipy.optimize', 'scipy.interpolate', "
+        "'matplotlib') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "[]", done.stdout
