@@ -17,7 +17,8 @@ PERIODIC_DRIVE_LIMIT = 1.0
 
 #: The size from which the paper's walls (impulsive start, no absorber) are advised against: at 4,000 disks their
 #: standing wave swung the driven walls' stress by 0.66 of its mean and lowered (q/p)* by 0.008 +- 0.008 against the
-#: absorbing walls, seed by seed over 10 seeds (README, "The standing wave"); at 1,000 disks 0.17 and +0.005 +- 0.008.
+#: absorbing walls, seed by seed over 10 seeds (README, "The standing wave"); at 1,000 disks 0.17 and +0.005 +- 0.008;
+#: at 10,000 disks 0.80, and (q/p)* walls minus absorbing +0.0004 +- 0.0095 over 5 seeds, z -0.16.
 WAVE_ADVICE_DISKS = 4000
 
 
@@ -35,8 +36,10 @@ def advice(params: dict) -> str | None:
         return None
     return (
         f"loading.start: impulsive with loading.absorber: null (the paper's walls) at {WAVE_ADVICE_DISKS} disks or "
-        "more: their standing wave is not quasi-static (at 4,000 disks it lowered (q/p)* by 0.008 +- 0.008 against "
-        "absorbing walls, README); for a quasi-static test set loading.start: ramp and loading.absorber: 0.4"
+        "more: their standing wave is not quasi-static (against absorbing walls it lowered (q/p)* by 0.008 +- 0.008 "
+        "at 4,000 disks, not detectably at 10,000 (walls minus absorbing +0.000 +- 0.010), and took 0.16 contacts "
+        "a disk from the network there; README); for a quasi-static test set loading.start: ramp and "
+        "loading.absorber: 0.4"
     )
 
 
