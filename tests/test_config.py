@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import textwrap
-from pathlib import Path
 
 import pytest
 
-from granscalp import config
+from granscalp import config, sweep
 from granscalp.errors import ConfigError
+
+from .conftest import ROOT
 
 BASE = "sweep:\n  grid:\n    s: [0.2, 0.5]\n"
 
@@ -131,14 +132,12 @@ def test_config_strings_are_data_not_code(tmp_path):
 
 @pytest.mark.parametrize(
     "path",
-    sorted((Path(__file__).resolve().parent.parent / "configs").glob("*.yaml")),
+    sorted((ROOT / "configs").glob("*.yaml")),
     ids=lambda p: p.name,
 )
 def test_every_shipped_config_validates_and_expands(path):
     """A config the README or a measurement names must load as it is shipped (a renamed key or a value out of
     range fails here, not in a user's first sweep) and expand to as many runs as the sweep counts."""
-    from granscalp import sweep
-
     cfg = config.load(path)
     runs = sweep.expand(cfg)
     assert runs
