@@ -22,7 +22,7 @@ from .drive import drive
 from .effects import effects
 from .growth import growth
 from .jobs import jobs
-from .locality import locality
+from .locality import hugepages, locality
 from .overhead import overhead, overhead_10k
 from .precision import precision
 from .reduction import reduction
@@ -30,6 +30,7 @@ from .reload import reload
 from .reuse import reuse
 from .scaling import scaling, scaling_30k_s08, scaling_70k, scaling_70k_s08
 from .series import series
+from .threads import threads
 from .timestep import timestep
 
 BENCHMARKS = {
@@ -48,6 +49,8 @@ BENCHMARKS = {
     "drive": drive,
     "cell": cell,
     "locality": locality,
+    "hugepages": hugepages,
+    "threads": threads,
     "growth": growth,
     "reuse": reuse,
     "reduction": reduction,
@@ -56,7 +59,7 @@ BENCHMARKS = {
 
 
 #: Run only when named (too long for ``make bench``).
-OPTIONAL = {"scaling_70k", "scaling_30k_s08", "scaling_70k_s08", "growth"}
+OPTIONAL = {"scaling_70k", "scaling_30k_s08", "scaling_70k_s08", "growth", "hugepages", "threads"}
 
 #: The scene of each benchmark, printed above its tables (the rest: BASE's scene).
 SCENES = {
@@ -75,6 +78,8 @@ SCENES = {
     "drive": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the absorbing walls on one packing",
     "cell": "400 and 2000 disks, s = 0.5, 2 % axial strain; the paper's walls and the periodic cell, each its packing",
     "locality": "a 1,000-disk periodic packing (s = 0.5) tiled to 1,000-64,000 disks, ids random or along x",
+    "hugepages": "the locality probe, ids along x, 1,000 and 64,000 disks, malloc's heap in huge pages or not",
+    "threads": "the locality probe, ids along x, 1,000-64,000 disks, 1 and 2 threads, YADE's timer on",
     "growth": "1,000 and 10,000 disks, s = 0.2 and 0.8: the walls' servo against growth, one placement each",
 }
 

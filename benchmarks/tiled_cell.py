@@ -1,8 +1,10 @@
 """A periodic packing tiled T x T into one seamless cell, its grains given ids in random order or along x
 (``placement.spatial_order``, the engine's), then sheared at a constant rate by the cell's velocity gradient.
 
-Run by YADE's interpreter:  python3 tiled_cell.py MODULE_PATH SCRIPT_DIR PACKING TILES ORDER STEPS RATE
--> prints JSON {n, order, steps, seconds, contacts, interactions, collider_runs}.  The scene is the
+Run by YADE's interpreter:  python3 tiled_cell.py MODULE_PATH SCRIPT_DIR PACKING TILES ORDER STEPS RATE [timing]
+-> prints JSON {n, order, steps, seconds, contacts, interactions, collider_runs, threads}; with ``timing``, YADE's
+timer is on (``O.timingEnabled``, which costs time itself) and the JSON adds each engine's nanoseconds
+(``execTime``) by class name, as ``bare_shear.py`` does.  The scene is the
 packing's own (its engines and materials; its controller switched off), so only the number of grains and their
 order in memory change between rows: the probe of ``benchmarks.run locality``.  A tiled cell is in equilibrium
 as its tile is (a walled packing tiled is not: its flat seams hold no contact and spring open).
@@ -24,6 +26,7 @@ from yade.minieigenHP import Matrix3, Vector3  # noqa: E402
 O = yade.Omega()  # noqa: E741  (YADE's own name)
 packing, tiles, order = sys.argv[3], int(sys.argv[4]), sys.argv[5]
 steps, rate = int(sys.argv[6]), float(sys.argv[7])
+timing = len(sys.argv) > 8 and sys.argv[8] == "timing"
 O.load(packing)
 if not O.periodic:
     sys.exit(f"tiled_cell: {packing} is not a periodic packing")
@@ -57,11 +60,19 @@ O.cell.velGrad = Matrix3(rate, 0, 0, 0, -rate, 0, 0, 0, 0)
 O.run(300, True)  # contacts detected, the start's transient past
 collider = [e for e in O.engines if type(e).__name__ == "InsertionSortCollider"][0]
 runs0 = collider.numAction
+O.timingEnabled = timing
+for e in O.engines:
+    e.execTime, e.execCount = 0, 0
 t0 = time.time()
 O.run(steps, True)
 seconds = time.time() - t0
 if not (math.isfinite(O.dt) and math.isfinite(utils.kineticEnergy())):
     sys.exit("tiled_cell: the tiled cell blew up")
 result = dict(n=int(radii.size), order=order, steps=steps, seconds=seconds, contacts=O.interactions.countReal())
-result.update(interactions=len(O.interactions), collider_runs=collider.numAction - runs0)
+result.update(interactions=len(O.interactions), collider_runs=collider.numAction - runs0, threads=O.numThreads)
+if timing:
+    nsec = {}
+    for e in O.engines:
+        nsec[type(e).__name__] = nsec.get(type(e).__name__, 0) + int(e.execTime)
+    result["nsec"] = nsec
 print(json.dumps(result))
