@@ -55,7 +55,8 @@ slurm:                       # granscalp sweep configs/paper.yaml --backend slur
   # at 70,000.  3G is 2.8x the largest.
   mem: 3G
   # One core per run, as engine.threads (default 1): the cheapest in core-hours.  2 threads ran the shear 1.3x
-  # faster at 10,000 disks, 1.6-1.7x at 30,000, 1.4-1.7x at 70,000; to use them set engine.threads: 2 AND
+  # faster at 10,000 disks, 1.6-1.7x at 30,000, 1.4-1.7x at 70,000 (the tiled-cell probe: 2.1x at 16,000 and
+  # 1.65-1.77x at 64,000, BENCHMARKS.md "What holds the second thread back"); to use them set engine.threads: 2 AND
   # cpus_per_task: 2 (a thread without a core of its own made the run ~10x slower here).
   cpus_per_task: 1
   max_concurrent: 25
