@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 from granscalp.yade_scripts import steady
 
-from granscalp import campaign, config, points, reduce, store
+from granscalp import campaign, config, points, reduce, state, store
 
 COLUMNS = [
     "n",
@@ -97,6 +97,31 @@ RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_n
 DESCENDING = {"boundary", "inertial_number"}
 
 
+def completed(run_dir: Path) -> bool:
+    """Whether the run completed (an unstable one keeps a diagnostic result.h5, not a steady state)."""
+    return state.read_status(run_dir).get("status") == state.RunState.COMPLETED
+
+
+def not_completed(*sources: Path) -> pd.DataFrame:
+    """The runs of the campaign folders in ``sources`` that did not complete: seed, setting, status, reason."""
+    rows = []
+    for source in map(Path, sources):
+        for path in [] if source.is_file() else sorted(source.glob("*/params.json")):
+            if completed(path.parent):
+                continue
+            params, status = json.loads(path.read_text()), state.read_status(path.parent)
+            rows.append(
+                {
+                    "run": path.parent.name,
+                    "n": len(params["diameters"]),
+                    "seed": params["sample"]["seed"],
+                    "status": status.get("status"),
+                    "reason": status.get("reason", ""),
+                }
+            )
+    return pd.DataFrame(rows, columns=["run", "n", "seed", "status", "reason"])
+
+
 def table(*sources: Path) -> pd.DataFrame:
     """Every completed run of the campaign folders, or rows of a table this module wrote (``--csv``: a measurement
     kept where its run folders are not, e.g. under docs/measurements), in ``sources``; by size, boundary, start and
@@ -106,7 +131,7 @@ def table(*sources: Path) -> pd.DataFrame:
         if source.is_file():
             frames.append(pd.read_csv(source).reindex(columns=COLUMNS))
         else:
-            rows = [run_row(p.parent) for p in sorted(source.glob("*/result.h5"))]
+            rows = [run_row(p.parent) for p in sorted(source.glob("*/result.h5")) if completed(p.parent)]
             frames.append(pd.DataFrame(rows, columns=COLUMNS))
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
     frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
@@ -201,6 +226,10 @@ def main(argv: list[str] | None = None) -> int:
         for column in DIFFERENCES:
             print()
             print(differences(frame, column, args.reference).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        missing = not_completed(*args.folders)
+        if len(missing):
+            print(f"\n{len(missing)} run(s) did not complete:")
+            print(missing.to_string(index=False))
     return 0
 
 

@@ -54,3 +54,21 @@ def test_a_run_at_another_rest_is_a_setting_of_its_own_and_an_older_table_has_th
     d = quasistatic.differences(frame).set_index("boundary").loc["impulsive/none/rest 0.05"]
     assert d["seeds"] == 2
     assert d["d_qp_star"] == pytest.approx(0.025)
+
+
+def test_a_run_a_guard_stopped_is_left_out_of_the_table_and_listed_with_its_reason(tmp_path):
+    """An unstable run keeps a diagnostic result.h5 but no steady state (and no engine.json): the table reads only
+    completed runs, and ``not_completed`` names the others with their status and reason."""
+    from granscalp import state
+
+    run = tmp_path / "campaign" / "kappa1000_seed2"
+    run.mkdir(parents=True)
+    (run / "result.h5").write_bytes(b"")  # the diagnostic's file; reading it as a result would fail
+    (run / "params.json").write_text('{"diameters": [0.1, 0.1, 0.1], "sample": {"seed": 2}}')
+    reason = "guard overlap tripped in compaction at step 4010"
+    state.write_status(run, status=state.RunState.UNSTABLE, reason=reason)
+    assert quasistatic.table(tmp_path / "campaign").empty
+    missing = quasistatic.not_completed(tmp_path / "campaign")
+    assert missing[["run", "n", "seed", "status", "reason"]].values.tolist() == [
+        ["kappa1000_seed2", 3, 2, "unstable", reason]
+    ]
