@@ -109,7 +109,14 @@ def machine_check(calibration: dict) -> dict:
     except EngineError as exc:  # e.g. a login node without YADE: the estimate stands, unverified
         return {"same": None, "ratio": 1.0, "text": f"cannot probe this machine ({exc}); the estimate is unverified"}
     if 1.0 / PROBE_TOLERANCE <= ratio <= PROBE_TOLERANCE:
-        return {"same": True, "ratio": 1.0, "text": f"this machine runs the probe at {ratio:.2f}x the calibration's"}
+        # The probe's 900 disks fit a core's cache: it does not see how the rate falls with N, which differs
+        # between machines of one kind (README: 0.89x at 1,000 disks, 0.50x at 4,000, probe 0.81x).
+        return {
+            "same": True,
+            "ratio": 1.0,
+            "text": f"this machine runs the probe at {ratio:.2f}x the calibration's (900 disks; how the rate "
+            "falls with N it does not see: `granscalp calibrate --n <your sizes>` measures this machine)",
+        }
     return {
         "same": False,
         "ratio": ratio,

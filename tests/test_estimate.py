@@ -89,6 +89,7 @@ def test_another_machine_is_told_by_its_probe_and_its_estimate_scaled(monkeypatc
     near = _check(monkeypatch, calibration, here=1.5e6)  # within PROBE_TOLERANCE: the same kind of machine
     assert near["same"] is True
     assert near["ratio"] == 1.0
+    assert "granscalp calibrate --n" in near["text"]  # the probe is one size: the rest of the curve is unchecked
     slow = _check(monkeypatch, calibration, here=0.4e6)  # a machine 5x slower, as a user found one
     assert slow["same"] is False
     assert slow["ratio"] == pytest.approx(0.2)
