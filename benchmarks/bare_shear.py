@@ -14,6 +14,7 @@ import sys
 import time
 
 sys.path.insert(1, sys.argv[1])
+import engine_timing  # noqa: E402  (beside this script)
 import yade  # noqa: E402
 from yade.minieigenHP import Vector3  # noqa: E402
 
@@ -49,17 +50,12 @@ for wid, sign in ((BOTTOM, 1.0), (TOP, -1.0)):
     O.bodies[wid].state.blockedDOFs = "xyzXYZ"
     O.bodies[wid].state.vel = Vector3(0, sign * 0.5 * info["strain_rate"] * height, 0)
 control()
-O.timingEnabled = timing
-for e in O.engines:
-    e.execTime, e.execCount = 0, 0
+engine_timing.start(O, timing)
 t0 = time.time()
 O.run(steps, True)
 result = {"steps": steps, "seconds": time.time() - t0, "threads": O.numThreads}
 if timing:
-    nsec = {}
-    for e in O.engines:
-        name = type(e).__name__
-        nsec[name] = nsec.get(name, 0) + int(e.execTime)
+    nsec = engine_timing.nanoseconds(O)
     total = float(sum(nsec.values()))
     result.update(nsec=nsec, share=dict((k, v / total) for k, v in nsec.items()))
 print(json.dumps(result))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 from contextlib import contextmanager
+from pathlib import Path
 
 import pandas as pd
 
@@ -78,7 +79,7 @@ def hugepages(tiles=(1, 8), repeats: int = 3) -> dict[str, pd.DataFrame]:
     (``GLIBC_TUNABLES=glibc.malloc.hugetlb=1``; the kernel's THP mode must be ``madvise`` or ``always``) or
     not, alternated ``repeats`` times per size.  ``ratio_to_off``: each row's rate over the mean without."""
     packing, rate = tiled_packing()
-    thp = open("/sys/kernel/mm/transparent_hugepage/enabled").read().strip()
+    thp = Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text().strip()
     rows = []
     for repeat in range(repeats):
         for t in tiles:

@@ -107,9 +107,10 @@ def not_completed(*sources: Path) -> pd.DataFrame:
     rows = []
     for source in map(Path, sources):
         for path in [] if source.is_file() else sorted(source.glob("*/params.json")):
-            if completed(path.parent):
+            status = state.read_status(path.parent)
+            if status.get("status") == state.RunState.COMPLETED:
                 continue
-            params, status = json.loads(path.read_text()), state.read_status(path.parent)
+            params = json.loads(path.read_text())
             rows.append(
                 {
                     "run": path.parent.name,

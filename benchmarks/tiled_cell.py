@@ -4,7 +4,7 @@
 Run by YADE's interpreter:  python3 tiled_cell.py MODULE_PATH SCRIPT_DIR PACKING TILES ORDER STEPS RATE [timing]
 -> prints JSON {n, order, steps, seconds, contacts, interactions, collider_runs, threads}; with ``timing``, YADE's
 timer is on (``O.timingEnabled``, which costs time itself) and the JSON adds each engine's nanoseconds
-(``execTime``) by class name, as ``bare_shear.py`` does.  The scene is the
+(``execTime``) by class name (``engine_timing``, as ``bare_shear.py``).  The scene is the
 packing's own (its engines and materials; its controller switched off), so only the number of grains and their
 order in memory change between rows: the probe of ``benchmarks.run locality``.  A tiled cell is in equilibrium
 as its tile is (a walled packing tiled is not: its flat seams hold no contact and spring open).
@@ -17,6 +17,7 @@ import time
 
 sys.path.insert(1, sys.argv[1])
 sys.path.insert(1, sys.argv[2])
+import engine_timing  # noqa: E402  (beside this script)
 import numpy as np  # noqa: E402
 import yade  # noqa: E402
 from placement import spatial_order  # noqa: E402
@@ -60,9 +61,7 @@ O.cell.velGrad = Matrix3(rate, 0, 0, 0, -rate, 0, 0, 0, 0)
 O.run(300, True)  # contacts detected, the start's transient past
 collider = [e for e in O.engines if type(e).__name__ == "InsertionSortCollider"][0]
 runs0 = collider.numAction
-O.timingEnabled = timing
-for e in O.engines:
-    e.execTime, e.execCount = 0, 0
+engine_timing.start(O, timing)
 t0 = time.time()
 O.run(steps, True)
 seconds = time.time() - t0
@@ -71,8 +70,5 @@ if not (math.isfinite(O.dt) and math.isfinite(utils.kineticEnergy())):
 result = dict(n=int(radii.size), order=order, steps=steps, seconds=seconds, contacts=O.interactions.countReal())
 result.update(interactions=len(O.interactions), collider_runs=collider.numAction - runs0, threads=O.numThreads)
 if timing:
-    nsec = {}
-    for e in O.engines:
-        nsec[type(e).__name__] = nsec.get(type(e).__name__, 0) + int(e.execTime)
-    result["nsec"] = nsec
+    result["nsec"] = engine_timing.nanoseconds(O)
 print(json.dumps(result))
