@@ -209,6 +209,8 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     dense = reduce.series(tables["history"], thickness)
     period = wave_period_estimate(snapshots, spec.params)
     summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"], period)
+    summary.update(reduce.compaction_overshoot(dense, spec.params["loading"]["confining_pressure"]))
+    summary["compaction_steps"] = engine_info.get("preparation", {}).get("compaction_steps")
     curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)
     summary["n_particles"] = int(len(snapshots[0]["bodies"]))

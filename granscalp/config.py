@@ -294,6 +294,22 @@ class Compaction:
     check_period: int = _f(500, POSITIVE_INT, "steps between convergence checks")
     deposition_steps: int = _f(0, Number(lo=0, integer=True), "steps with fixed walls before compaction (0: none)")
     reuse: bool = _f(True, Flag(), "share one compacted packing between runs of equal preparation")
+    method: str = _f(
+        "servo",
+        Choice(("servo", "growth")),
+        "servo: the four walls pushed at p from the placement (the paper's); growth: the walls fixed and every disk "
+        "grown by one factor until the contacts' stress is p, then scaled back to its sampled size and finished by "
+        "the servo (no overshoot: the disks approach at the growth's rate, not the walls' speed)",
+    )
+    growth_inertial_number: float = _f(
+        0.1, Number(lo=0.0, hi=1.0, lo_open=True), "with method: growth, the largest growth rate, as an inertial number"
+    )
+    growth_gain: float = _f(
+        2.0, POSITIVE, "with method: growth, the share of the stress error one call corrects in an affine packing"
+    )
+    growth_rest: float = _f(
+        5.0, POSITIVE, "with method: growth, it ends below this multiple of unbalanced_force; the servo rests it"
+    )
 
 
 @dataclass(frozen=True)
@@ -748,6 +764,7 @@ def _check_periodic(cfg: Config, grid: dict) -> None:
         ("compaction.deposition_steps", 0, "a deposition settles grains between fixed walls"),
         ("effects.gravity", None, "a periodic cell has no floor"),
         ("effects.wall_friction", 0.0, "there are no walls"),
+        ("compaction.method", "servo", "growth holds walls fixed; the cell's compaction is its own servo"),
     )
     for key, allowed, why in refused:
         section, name = key.split(".")
@@ -774,11 +791,17 @@ def _check_consistency(cfg: Config) -> None:
         _check_periodic(cfg, grid)
     frictions = {**cfg.sweep.grid, **cfg.sweep.zip}.get("compaction.friction", [cfg.compaction.friction])
     absorbers = grid.get("loading.absorber", [loading.absorber])
+    methods = grid.get("compaction.method", [cfg.compaction.method])
     for run in _effect_rows(cfg):
         if run["gravity"] and any(a is not None for a in absorbers):
             raise ConfigError(
                 "loading.absorber: expected null with effects.gravity (under gravity the bottom wall is the fixed "
                 f"floor: only the walls' drive absorbs, and it has none), got {[a for a in absorbers if a][0]!r}"
+            )
+        if run["gravity"] and "growth" in methods:
+            raise ConfigError(
+                "compaction.method: expected servo with effects.gravity (growth presses the disks isotropically "
+                "between fixed walls; under gravity the floor carries the weight), got 'growth'"
             )
         if run["gravity"] and min(frictions) == 0.0:
             raise ConfigError(

@@ -41,6 +41,7 @@ SCRIPT_FILES = (
     "cell.py",
     "drive.py",
     "absorber.py",
+    "growth.py",
     "recorder.py",
     "guards.py",
     "stop_rule.py",

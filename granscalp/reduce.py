@@ -137,6 +137,19 @@ def series(history: pd.DataFrame, thickness: float = 1.0) -> pd.DataFrame:
     return frame
 
 
+def compaction_overshoot(dense: pd.DataFrame, pressure: float) -> dict:
+    """How far the compaction's stress overshot the confining pressure ``pressure`` (Pa): the largest mean
+    stress of the contacts (``p``) and of the walls (``wall_p``) over the compaction's rows of the dense series
+    :func:`series`, over p, less 1 (NaN without such rows: a run whose series holds no compaction)."""
+    rows = dense[dense["stage"] == "compaction"]
+    if not len(rows):
+        return {"compaction_overshoot": float("nan"), "compaction_overshoot_walls": float("nan")}
+    return {
+        "compaction_overshoot": float(rows["p"].max() / pressure - 1.0),
+        "compaction_overshoot_walls": float(rows["wall_p"].max() / pressure - 1.0),
+    }
+
+
 def reduce_snapshots(
     snapshots: list[dict], thickness: float = 1.0, exclude_floating: bool = False, n_bins: int = 36
 ) -> pd.DataFrame:

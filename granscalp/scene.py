@@ -216,6 +216,9 @@ def assemble(params: dict, mean_radius: float) -> dict:
         present.append("absorbing_walls")
     if loading["boundary"] == "periodic":
         present.append("periodic_cell")
+    compaction = params["compaction"]
+    if compaction["method"] == "growth":
+        present.append("growth_compaction")
     return {
         "effects": present,
         "materials": scene_materials(params, mean_radius),

@@ -92,6 +92,21 @@ CASES = [
         id="periodic_with_ramp",
     ),
     pytest.param(
+        OK + "loading:\n  boundary: periodic\ncompaction:\n  method: growth\n",
+        [],
+        ["compaction.method", "'servo' with loading.boundary: periodic", "'growth'"],
+        id="periodic_with_growth",
+    ),
+    pytest.param(
+        OK + "effects:\n  gravity: 9.81\ncompaction:\n  method: growth\n  friction: 0.1\n",
+        [],
+        ["compaction.method", "servo with effects.gravity", "'growth'"],
+        id="growth_under_gravity",
+    ),
+    pytest.param(
+        OK + "compaction:\n  method: grow\n", [], ["compaction.method", "servo", "growth", "'grow'"], id="method"
+    ),
+    pytest.param(
         OK + "loading:\n  boundary: box\n", [], ["loading.boundary", "periodic", "'box'"], id="boundary_unknown"
     ),
     pytest.param(OK + "engine:\n  build: quad\n", [], ["engine.build", "double", "'quad'"], id="unknown_build"),

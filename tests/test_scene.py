@@ -64,6 +64,14 @@ def test_the_papers_scene_carries_no_unused_effect():
     assert described["effects"] == ["contact_damping"]
 
 
+def test_a_compaction_by_growth_is_named_in_the_scene_and_adds_no_engine():
+    grown = scene.assemble(params_for({}, compaction={"method": "growth"}), 0.05)
+    served = scene.assemble(params_for({}), 0.05)
+    assert "growth_compaction" in grown["effects"]
+    assert "growth_compaction" not in served["effects"]
+    assert grown["engines"] == served["engines"]  # the controller grows the disks: no engine of its own
+
+
 def test_effects_add_exactly_their_engines():
     assert "GravityEngine" in classes("gravity")
     assert "Law2_ScGeom6D_CohFrictPhys_CohesionMoment" in classes("rolling_resistance")
@@ -92,6 +100,8 @@ def test_preparation_key_ignores_shear_parameters_only():
         ("loading", "boundary", "periodic"),  # the cell compacts its own packing
         ("material", "stiffness_level", 1e5),
         ("effects", "contact_damping", 0.5),
+        ("compaction", "method", "growth"),
+        ("compaction", "growth_gain", 1.0),
     ]:
         changed = {**base, section: {**base[section], name: value}}
         assert scene.preparation_key(changed, "0" * 64) != key, f"{section}.{name} changes the preparation"

@@ -1,5 +1,6 @@
 """The isotropic compaction: the four walls force-controlled at the confining pressure until the wall
-stresses match it and the packing is at rest (YADE)."""
+stresses match it and the packing is at rest (YADE).  With ``compaction.method: growth`` the disks are first
+grown between fixed walls to p (``growth.Growth``), and the servo finishes from there."""
 
 import yade
 from yade import utils
@@ -29,9 +30,19 @@ class Compaction:
             seq.ctl.begin_stage("compaction")
             run.compacted = False
             run.compaction_t0_elapsed = seq.ctl.elapsed()
-            seq.boundary.free()
-            seq.boundary.confine(vertical_too=True)
+            if seq.growth.enabled:
+                seq.growth.start()
+            else:
+                seq.boundary.free()
+                seq.boundary.confine(vertical_too=True)
         seq.ctl.run_engine(max_steps + 1 - seq.schedule.stage_step(O.iter))
+        if not run.compacted and seq.growth.active():
+            sxx, syy, _ = seq.boundary.contact_stress()
+            raise RuntimeError(
+                "compaction did not converge in %d steps: still growing (contact stress %.4g Pa for %.4g Pa; "
+                "unbalanced force %.3g); raise compaction.max_steps"
+                % (seq.schedule.stage_step(O.iter), 0.5 * (sxx + syy), self.pressure, utils.unbalancedForce())
+            )
         if not run.compacted:
             # Raises with the wall stresses once max_steps is reached: the forces of the controller's last call
             # (after it the applied forces changed, so reading them now would mix two steps), or, if it never

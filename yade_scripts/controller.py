@@ -1,9 +1,9 @@
 """The controller YADE calls every ``engine.control_period`` steps, and the loop that runs the engine (YADE).
 
 Each call reads YADE's force on the walls, runs the stage's periodic tasks that are due (guards, dense
-series, compaction check), exports the shear's snapshots and applies its stop rule, then sets the confining
-forces for the next steps and asks for a checkpoint when one is due.  ``end_of_stage`` runs the guards on
-a stage's final state.
+series, compaction check; while a compaction grows the disks, the growth at every call instead of the check),
+exports the shear's snapshots and applies its stop rule, then sets the confining forces for the next steps
+and asks for a checkpoint when one is due.  ``end_of_stage`` runs the guards on a stage's final state.
 """
 
 import json
@@ -15,7 +15,7 @@ import yade
 from checkpointer import CHECKPOINTED_STAGES
 from contract import GUARD_FILE, PROGRESS_FILE, RESUMABLE, UNSTABLE
 from files import write_json_atomic
-from schedule import END_GUARDS, RUNAWAY
+from schedule import END_GUARDS, GROWTH, RUNAWAY
 
 O = yade.Omega()
 #: The longest the engine waits for YADE's worker to end the step the controller paused in (microseconds, or a
@@ -91,7 +91,11 @@ class Controller:
             self.guard(self.guards.check(stage, forces))
         if due("history", stage_step):
             self.recorder.record(stage, stage_step, strain, forces)
-        if stage == "compaction" and due("compaction", stage_step):
+        growth = self.seq.growth
+        if stage == "compaction" and growth.active():
+            growth.call()  # the walls fixed; once it ends, they are free and confined below
+            self.schedule.count(GROWTH)
+        elif stage == "compaction" and due("compaction", stage_step):
             self.seq.compaction.check(forces)
         elif stage == "shear":
             rec = self.state.recorder
@@ -102,7 +106,8 @@ class Controller:
                 O.pause()
             if self.stop.strain_reached(strain):
                 O.pause()
-        if not (stage == "shear" and self.seq.drive.holds_lateral_walls()):  # else the drive's dashpots hold them
+        # In the shear with absorbing walls the drive's dashpots hold the walls; in a growth, nothing does.
+        if not (stage == "shear" and self.seq.drive.holds_lateral_walls()) and not growth.active():
             self.boundary.confine(vertical_too=stage == "compaction")
         self.progress()
         if (stage == "shear" and self.state.stop.finished) or (stage == "compaction" and self.run.compacted):
@@ -176,6 +181,8 @@ class Controller:
             "values": values,
             "check": check,
         }
+        if self.seq.growth.active():
+            diagnostic["growing"] = True  # in a compaction by growth, before the servo
         write_json_atomic(GUARD_FILE, diagnostic)
         self.recorder.write_history()  # what led to it
         self.progress(force=True)

@@ -1,11 +1,11 @@
 """What a checkpoint saves of the engine's controller: one object, serialised whole (standard library only).
 
 ``EngineState`` gathers one small dataclass per part of the engine (the schedule of periodic tasks, the
-boundary, the stop rule, the recorder, the guards and the stage sequence's own record).  A checkpoint's
-``state.json`` holds its fields flat, each name once (the host reads ``stage`` and ``strain`` there), beside
-what the checkpointer adds (reason, step, strain, elapsed time, sequence number, files).  A checkpoint that
-lacks a field was written by another engine version: :func:`EngineState.missing` names what it lacks and the
-engine passes it over.  The scene itself (bodies, contacts, engines) and the dense series are saved beside
+boundary, the stop rule, the recorder, the guards, a compaction's growth and the stage sequence's own record).
+A checkpoint's ``state.json`` holds its fields flat, each name once (the host reads ``stage`` and ``strain``
+there), beside what the checkpointer adds (reason, step, strain, elapsed time, sequence number, files).  A
+checkpoint that lacks a field was written by another engine version: :func:`EngineState.missing` names what it
+lacks and the engine passes it over.  The scene itself (bodies, contacts, engines) and the dense series are saved beside
 it, by YADE and by the recorder.
 
 The engine imports this file by plain name in the run folder; the host and the tests import it as
@@ -191,6 +191,34 @@ class GuardState:
 
 
 @dataclass
+class GrowthState:
+    """A compaction by growth (``growth.Growth``).
+
+    Attributes
+    ----------
+    growth_active : bool
+        The disks are growing (the walls fixed); false before the growth and once it ended.
+    growth_factor : float
+        How much every radius has grown so far (1).
+    growth_modulus : float
+        The affine modulus d s / d ln(factor) it last measured (Pa).
+    growth_calls : int
+        Calls of the growth so far.
+    growth_start : int
+        The step the growth started at.
+    growth_first_at_p : int or None
+        Growth steps until the contacts' stress first reached p (less the tolerance).
+    """
+
+    growth_active: bool = False
+    growth_factor: float = 1.0
+    growth_modulus: float = 0.0
+    growth_calls: int = 0
+    growth_start: int = 0
+    growth_first_at_p: int | None = None
+
+
+@dataclass
 class RunRecord:
     """The stage sequence's own record (``sequence.Biaxial``).
 
@@ -235,6 +263,7 @@ class EngineState:
     stop: StopState = field(default_factory=StopState)
     recorder: RecorderState = field(default_factory=RecorderState)
     guards: GuardState = field(default_factory=GuardState)
+    growth: GrowthState = field(default_factory=GrowthState)
     run: RunRecord = field(default_factory=RunRecord)
 
     def sections(self):

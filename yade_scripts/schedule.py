@@ -2,14 +2,16 @@
 
 A task (guards, history, compaction check) runs at the first controller call at least its period after
 its previous run, the first time at the stage's first call; ``task_runs`` counts its runs per stage.  The
-end-of-stage guard check (``END_GUARDS``) is counted there too, once per stage that ended normally, and a periodic
-cell's runaway check (``RUNAWAY``) at every call.
+end-of-stage guard check (``END_GUARDS``) is counted there too, once per stage that ended normally, a periodic
+cell's runaway check (``RUNAWAY``) at every call, and a compaction's growth (``GROWTH``) at every call while it grows.
 """
 
 #: The count, in ``task_runs[stage]``, of the guard checks on a stage's final state.
 END_GUARDS = "end_guards"
 #: The count of a periodic cell's runaway checks (``guards.Guards.runaway``, every controller call there).
 RUNAWAY = "runaway"
+#: The count of a compaction's growth calls (``growth.Growth.call``, every controller call while it grows).
+GROWTH = "growth"
 
 
 def stage_periods(params, stage):

@@ -22,6 +22,7 @@ from contract import ENGINE_FILE
 from controller import Controller
 from drive import WallDrive
 from files import write_json_atomic
+from growth import Growth
 from guards import Guards
 from packing import Packing
 from placement import place_disks, spatial_order
@@ -95,6 +96,7 @@ class Biaxial:
         )
         self.stop = StopRule(st.stop, loading, params["engine"]["history_period"])
         self.checkpointer = Checkpointer(st, O, self.recorder, params["checkpoint"]["minutes"])
+        self.growth = Growth(self, st.growth)
         self.compaction = Compaction(self)
         self.packing = Packing(self)
         self.shear_steps = 0
