@@ -36,6 +36,7 @@ COLUMNS = [
     "kappa",
     "inertial_number",
     "rest",
+    "compaction",
     "wave_amplitude",
     "wave_band_amplitude",
     "start_gap_rms",
@@ -56,6 +57,7 @@ COLUMNS = [
     "a_ln",
     "shear_s",
     "compaction_steps",
+    "compaction_overshoot",
 ]
 
 
@@ -80,6 +82,7 @@ def run_row(run_dir: Path) -> dict:
         "kappa": params["material"]["stiffness_level"],
         "inertial_number": params["loading"]["inertial_number"],
         "rest": params["compaction"]["unbalanced_force"],
+        "compaction": params["compaction"].get("method", "servo"),  # runs of before the key: the servo
         **{k: out.get(k) for k in COLUMNS if k in out},
         "lateral_gap": out["lateral_stress"] / pressure - 1.0,
         "period_measured_steps": out["wave_period_steps"],
@@ -88,11 +91,13 @@ def run_row(run_dir: Path) -> dict:
         "qp_star_ci95": steady.Z95 * out["qp_star_sem"],
         "shear_s": info["timings"].get("shear_s"),
         "compaction_steps": info["preparation"].get("compaction_steps"),  # the packing's, made here or reused
+        # The packing's series is the run's from its start (made here or reused): the compaction's rows are in it.
+        "compaction_overshoot": reduce.compaction_overshoot(dense, pressure)["compaction_overshoot"],
     }
 
 
 #: What makes a run a run of its own: its size, its setting and its seed.
-RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "rest", "seed"]
+RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "rest", "compaction", "seed"]
 #: The keys of ``RUN_KEYS`` a table lists from the largest down (walls before the cell, I = 1e-3 before 5e-4).
 DESCENDING = {"boundary", "inertial_number"}
 
@@ -136,6 +141,8 @@ def table(*sources: Path) -> pd.DataFrame:
             frames.append(pd.DataFrame(rows, columns=COLUMNS))
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
     frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
+    # ... and the servo, the only method then.
+    frame["compaction"] = frame["compaction"].astype(object).where(frame["compaction"].notna(), "servo")
     frame = frame.drop_duplicates(RUN_KEYS, keep="last")
     ascending = [key not in DESCENDING for key in RUN_KEYS]
     return frame.sort_values(RUN_KEYS, ascending=ascending, na_position="first").reset_index(drop=True)
@@ -143,6 +150,7 @@ def table(*sources: Path) -> pd.DataFrame:
 
 #: The quantities whose seed-by-seed differences ``main`` prints (the README's bias tables).
 DIFFERENCES = (
+    "compaction_overshoot",
     "qp_star",
     "qp_peak",
     "solid_fraction",
@@ -168,13 +176,15 @@ NUMERICS = {
 def setting(frame: pd.DataFrame) -> pd.Series:
     """Each run's setting, named as in the README's tables: ``start/absorber`` for walls (``impulsive/none`` the
     paper's; ``/memory m`` where the absorber's memory is not 2), ``periodic`` for the cell, then ``kappa k``,
-    ``I i`` and ``rest r`` (the compaction's unbalanced force) where they are not the demo's."""
+    ``I i``, ``rest r`` (the compaction's unbalanced force) and ``growth`` (``compaction.method``) where they are not
+    the demo's."""
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
     key = key.where(frame["boundary"] == "walls", frame["boundary"])
     key = key + frame["kappa"].map(lambda k: "" if k == NUMERICS["kappa"] else f"/kappa {k:g}")
     key = key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")
-    return key + frame["rest"].map(lambda r: "" if r == NUMERICS["rest"] else f"/rest {r:g}")
+    key = key + frame["rest"].map(lambda r: "" if r == NUMERICS["rest"] else f"/rest {r:g}")
+    return key + frame["compaction"].map(lambda m: "" if m == "servo" else f"/{m}")
 
 
 def differences(frame: pd.DataFrame, column: str = "qp_star", reference: str = "impulsive/none") -> pd.DataFrame:

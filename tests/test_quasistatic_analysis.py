@@ -56,6 +56,20 @@ def test_a_run_at_another_rest_is_a_setting_of_its_own_and_an_older_table_has_th
     assert d["d_qp_star"] == pytest.approx(0.025)
 
 
+def test_a_growth_compacted_run_is_a_setting_of_its_own_and_an_older_table_was_the_servo(tmp_path):
+    """Runs compacted by growth (``compaction.method``) at the servo's settings otherwise: their own setting
+    (``/growth``), paired by seed with the servo's; a table written before the column existed reads as the servo."""
+    old = pd.DataFrame(rows(ABSORBING, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "compaction"])
+    old.to_csv(tmp_path / "old.csv", index=False)
+    grown = pd.DataFrame(rows({**ABSORBING, "compaction": "growth"}, [0.33, 0.32]), columns=quasistatic.COLUMNS)
+    grown.to_csv(tmp_path / "grown.csv", index=False)
+    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "grown.csv")
+    assert sorted(quasistatic.setting(frame).unique()) == ["ramp/0.4", "ramp/0.4/growth"]
+    d = quasistatic.differences(frame, reference="ramp/0.4").set_index("boundary").loc["ramp/0.4/growth"]
+    assert d["seeds"] == 2
+    assert d["d_qp_star"] == pytest.approx(0.02)
+
+
 def test_a_run_a_guard_stopped_is_left_out_of_the_table_and_listed_with_its_reason(tmp_path):
     """An unstable run keeps a diagnostic result.h5 but no steady state (and no engine.json): the table reads only
     completed runs, and ``not_completed`` names the others with their status and reason."""
