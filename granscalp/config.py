@@ -299,7 +299,8 @@ class Compaction:
         Choice(("servo", "growth")),
         "servo: the four walls pushed at p from the placement (the paper's); growth: the walls fixed and every disk "
         "grown by one factor until the contacts' stress is p, then scaled back to its sampled size and finished by "
-        "the servo (no overshoot: the disks approach at the growth's rate, not the walls' speed)",
+        "the servo (the disks approach at the growth's rate, not the walls' speed: at kappa 1e4 the overshoot falls "
+        "from ~5 p to ~0.1 p; at kappa 1e3 lower growth_inertial_number, README)",
     )
     growth_inertial_number: float = _f(
         0.1, Number(lo=0.0, hi=1.0, lo_open=True), "with method: growth, the largest growth rate, as an inertial number"

@@ -6,8 +6,10 @@ against walls at p (YADE).
 Under the servo the walls cross the loose box pushed by p and meet the grains at the speed they gained, so the
 contacts' stress overshoots p several times over (4-8 p at 1,000-10,000 disks, BENCHMARKS.md).  Grown, the
 disks approach each other at most at the growth's strain rate times their size, whatever the box's size, and
-the growth slows as the stress nears p: the overshoot falls to ~0.1 p (issue 23's probe,
-``benchmarks/grown_packing.py``, whose law this is).
+the growth slows as the stress nears p: at kappa = 1e4 the overshoot falls to ~0.1 p (issue 23's probe,
+``benchmarks/grown_packing.py``, whose law this is; 4,000 disks: +0.12-0.13 against the servo's +5.5-6.1).  At
+kappa = 1e3 and the default ``growth_inertial_number`` it is +1.1-1.5 p at 4,000 disks, +0.7 at 1,000 (0.03 there:
++0.12); README, "The boundary for the paper's sizes".
 
 The scale-back is a homothety about the box's lower-left corner: positions, wall positions and velocities
 divided by the grown factor, radii too (``growParticles``, masses unchanged: they are the sampled disks'
