@@ -299,11 +299,13 @@ class Compaction:
         Choice(("servo", "growth")),
         "servo: the four walls pushed at p from the placement (the paper's); growth: the walls fixed and every disk "
         "grown by one factor until the contacts' stress is p, then scaled back to its sampled size and finished by "
-        "the servo (the disks approach at the growth's rate, not the walls' speed: at kappa 1e4 the overshoot falls "
-        "from ~5 p to ~0.1 p; at kappa 1e3 lower growth_inertial_number, README)",
+        "the servo (the disks approach at the growth's rate, not the walls' speed: at 4,000 disks the overshoot falls "
+        "from ~5 p to 0.11-0.16 p at kappa 1e3 and 1e4, README)",
     )
     growth_inertial_number: float = _f(
-        0.1, Number(lo=0.0, hi=1.0, lo_open=True), "with method: growth, the largest growth rate, as an inertial number"
+        0.03,
+        Number(lo=0.0, hi=1.0, lo_open=True),
+        "with method: growth, the largest growth rate, as an inertial number (0.1 overshot p by +1.1-1.5 at kappa 1e3)",
     )
     growth_gain: float = _f(
         2.0, POSITIVE, "with method: growth, the share of the stress error one call corrects in an affine packing"

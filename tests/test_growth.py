@@ -54,7 +54,7 @@ def test_growth_compacts_the_sampled_disks_to_p_without_the_servos_overshoot(met
         f"{growth['solid_fraction_compacted']:.4f}; steps {servo['compaction_steps']} against "
         f"{growth['compaction_steps']}"
     )
-    # Measured at these 200 disks: servo +2.7 (the walls arrive at speed), growth +0.2.
+    # Measured at these 200 disks (2026-12-22): servo +3.08 (the walls arrive at speed), growth +0.09 (+0.12 at 0.1).
     assert growth["compaction_overshoot"] < 0.5
     assert servo["compaction_overshoot"] > 4 * growth["compaction_overshoot"]
     assert growth["solid_fraction_compacted"] == pytest.approx(servo["solid_fraction_compacted"], abs=0.01)

@@ -6,10 +6,10 @@ against walls at p (YADE).
 Under the servo the walls cross the loose box pushed by p and meet the grains at the speed they gained, so the
 contacts' stress overshoots p several times over (4-8 p at 1,000-10,000 disks, BENCHMARKS.md).  Grown, the
 disks approach each other at most at the growth's strain rate times their size, whatever the box's size, and
-the growth slows as the stress nears p: at kappa = 1e4 the overshoot falls to ~0.1 p (issue 23's probe,
-``benchmarks/grown_packing.py``, whose law this is; 4,000 disks: +0.12-0.13 against the servo's +5.5-6.1).  At
-kappa = 1e3 and the default ``growth_inertial_number`` it is +1.1-1.5 p at 4,000 disks, +0.7 at 1,000 (0.03 there:
-+0.12); README, "The boundary for the paper's sizes".
+the growth slows as the stress nears p (issue 23's probe, ``benchmarks/grown_packing.py``, whose law this is).
+At 4,000 disks and the default ``growth_inertial_number`` (0.03) the overshoot was +0.11-0.15 p at kappa = 1e4
+and +0.12-0.16 p at kappa = 1e3 (6 seeds each; the servo's +4.4-6.1 at 1e4); at 0.1, +0.12-0.13 and +1.1-1.5
+(README, "The boundary for the paper's sizes").
 
 The scale-back is a homothety about the box's lower-left corner: positions, wall positions and velocities
 divided by the grown factor, radii too (``growParticles``, masses unchanged: they are the sampled disks'
