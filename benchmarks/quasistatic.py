@@ -33,6 +33,7 @@ COLUMNS = [
     "start",
     "absorber",
     "memory",
+    "ramp_periods",
     "kappa",
     "inertial_number",
     "rest",
@@ -79,6 +80,7 @@ def run_row(run_dir: Path) -> dict:
         "start": params["loading"]["start"],
         "absorber": params["loading"]["absorber"],
         "memory": params["loading"]["absorber_memory"],
+        "ramp_periods": params["loading"]["ramp_periods"],
         "kappa": params["material"]["stiffness_level"],
         "inertial_number": params["loading"]["inertial_number"],
         "rest": params["compaction"]["unbalanced_force"],
@@ -97,7 +99,19 @@ def run_row(run_dir: Path) -> dict:
 
 
 #: What makes a run a run of its own: its size, its setting and its seed.
-RUN_KEYS = ["n", "boundary", "start", "absorber", "memory", "kappa", "inertial_number", "rest", "compaction", "seed"]
+RUN_KEYS = [
+    "n",
+    "boundary",
+    "start",
+    "absorber",
+    "memory",
+    "ramp_periods",
+    "kappa",
+    "inertial_number",
+    "rest",
+    "compaction",
+    "seed",
+]
 #: The keys of ``RUN_KEYS`` a table lists from the largest down (walls before the cell, I = 1e-3 before 5e-4).
 DESCENDING = {"boundary", "inertial_number"}
 
@@ -141,6 +155,7 @@ def table(*sources: Path) -> pd.DataFrame:
             frames.append(pd.DataFrame(rows, columns=COLUMNS))
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
     frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
+    frame["ramp_periods"] = frame["ramp_periods"].fillna(RAMP_PERIODS)  # ... and the default ramp
     # ... and the servo, the only method then.
     frame["compaction"] = frame["compaction"].astype(object).where(frame["compaction"].notna(), "servo")
     frame = frame.drop_duplicates(RUN_KEYS, keep="last")
@@ -173,13 +188,20 @@ NUMERICS = {
 }
 
 
+#: The default ramp's length (``loading.ramp_periods``): a ramped run at another says so in its setting's name.
+RAMP_PERIODS = config.Loading().ramp_periods
+
+
 def setting(frame: pd.DataFrame) -> pd.Series:
     """Each run's setting, named as in the README's tables: ``start/absorber`` for walls (``impulsive/none`` the
-    paper's; ``/memory m`` where the absorber's memory is not 2), ``periodic`` for the cell, then ``kappa k``,
+    paper's; ``/memory m`` where the absorber's memory is not 2; ``/ramp r`` where a ramp is not
+    ``RAMP_PERIODS`` long), ``periodic`` for the cell, then ``kappa k``,
     ``I i``, ``rest r`` (the compaction's unbalanced force) and ``growth`` (``compaction.method``) where they are not
     the demo's."""
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
+    ramped = (frame["start"] == "ramp") & (frame["ramp_periods"] != RAMP_PERIODS)
+    key = key + frame["ramp_periods"].map(lambda r: f"/ramp {r:g}").where(ramped, "")
     key = key.where(frame["boundary"] == "walls", frame["boundary"])
     key = key + frame["kappa"].map(lambda k: "" if k == NUMERICS["kappa"] else f"/kappa {k:g}")
     key = key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")

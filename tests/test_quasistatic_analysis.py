@@ -70,6 +70,20 @@ def test_a_growth_compacted_run_is_a_setting_of_its_own_and_an_older_table_was_t
     assert d["d_qp_star"] == pytest.approx(0.02)
 
 
+def test_a_longer_ramp_is_a_setting_of_its_own_and_an_older_table_had_the_default_ramp(tmp_path):
+    """A ramped start of another length (``loading.ramp_periods``) is its own setting (``/ramp r``), paired by seed
+    with the default ramp's; a table written before the column existed reads as the default ramp."""
+    old = pd.DataFrame(rows(ABSORBING, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "ramp_periods"])
+    old.to_csv(tmp_path / "old.csv", index=False)
+    longer = pd.DataFrame(rows({**ABSORBING, "ramp_periods": 60.0}, [0.29, 0.33]), columns=quasistatic.COLUMNS)
+    longer.to_csv(tmp_path / "longer.csv", index=False)
+    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "longer.csv")
+    assert sorted(quasistatic.setting(frame).unique()) == ["ramp/0.4", "ramp/0.4/ramp 60"]
+    d = quasistatic.differences(frame, reference="ramp/0.4").set_index("boundary").loc["ramp/0.4/ramp 60"]
+    assert d["seeds"] == 2
+    assert d["d_qp_star"] == pytest.approx(0.005)
+
+
 def test_a_run_a_guard_stopped_is_left_out_of_the_table_and_listed_with_its_reason(tmp_path):
     """An unstable run keeps a diagnostic result.h5 but no steady state (and no engine.json): the table reads only
     completed runs, and ``not_completed`` names the others with their status and reason."""
