@@ -99,19 +99,7 @@ def run_row(run_dir: Path) -> dict:
 
 
 #: What makes a run a run of its own: its size, its setting and its seed.
-RUN_KEYS = [
-    "n",
-    "boundary",
-    "start",
-    "absorber",
-    "memory",
-    "ramp_periods",
-    "kappa",
-    "inertial_number",
-    "rest",
-    "compaction",
-    "seed",
-]
+RUN_KEYS = [c for c in COLUMNS[: COLUMNS.index("compaction") + 1] if c != "seed"] + ["seed"]
 #: The keys of ``RUN_KEYS`` a table lists from the largest down (walls before the cell, I = 1e-3 before 5e-4).
 DESCENDING = {"boundary", "inertial_number"}
 
