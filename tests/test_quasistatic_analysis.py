@@ -41,47 +41,31 @@ def test_tables_written_in_two_sessions_pair_by_seed_and_a_run_found_twice_count
     assert d["ci95"] == pytest.approx(points.t95(3) * expected.std(ddof=1) / 2.0)
 
 
-def test_a_run_at_another_rest_is_a_setting_of_its_own_and_an_older_table_has_the_default_rest(tmp_path):
-    """configs/rest_criterion.yaml's runs differ only in the compaction's unbalanced force: each rest is a setting
-    (``/rest r`` where it is not the default), paired by seed with the default's; a table written before the
-    column existed reads as the default rest, so its rows stay the default's setting."""
-    old = pd.DataFrame(rows(PAPER, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "rest"])
+@pytest.mark.parametrize(
+    ("column", "base", "value", "values", "reference", "named", "d_qp_star"),
+    [
+        # configs/rest_criterion.yaml's runs differ only in the compaction's unbalanced force.
+        pytest.param("rest", PAPER, 0.05, [0.32, 0.34], "impulsive/none", "impulsive/none/rest 0.05", 0.025, id="rest"),
+        pytest.param("compaction", ABSORBING, "growth", [0.33, 0.32], "ramp/0.4", "ramp/0.4/growth", 0.02, id="growth"),
+        pytest.param("ramp_periods", ABSORBING, 60.0, [0.29, 0.33], "ramp/0.4", "ramp/0.4/ramp 60", 0.005, id="ramp"),
+    ],
+)
+def test_a_setting_off_the_default_is_its_own_and_an_older_table_had_the_default(
+    tmp_path, column, base, value, values, reference, named, d_qp_star
+):
+    """A run off the default in one column (the compaction's unbalanced force, ``/rest r``; ``compaction.method``,
+    ``/growth``; ``loading.ramp_periods`` of a ramped start, ``/ramp r``) is its own setting, paired by seed with
+    the default's; a table written before the column existed reads as the default (the rest 0.01, the servo, the
+    ramp of 3 periods), so its rows stay the default's setting."""
+    old = pd.DataFrame(rows(base, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != column])
     old.to_csv(tmp_path / "old.csv", index=False)
-    loose = pd.DataFrame(rows({**PAPER, "rest": 0.05}, [0.32, 0.34]), columns=quasistatic.COLUMNS)
-    loose.to_csv(tmp_path / "loose.csv", index=False)
-    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "loose.csv")
-    assert sorted(quasistatic.setting(frame).unique()) == ["impulsive/none", "impulsive/none/rest 0.05"]
-    d = quasistatic.differences(frame).set_index("boundary").loc["impulsive/none/rest 0.05"]
+    off = pd.DataFrame(rows({**base, column: value}, values), columns=quasistatic.COLUMNS)
+    off.to_csv(tmp_path / "off.csv", index=False)
+    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "off.csv")
+    assert sorted(quasistatic.setting(frame).unique()) == [reference, named]
+    d = quasistatic.differences(frame, reference=reference).set_index("boundary").loc[named]
     assert d["seeds"] == 2
-    assert d["d_qp_star"] == pytest.approx(0.025)
-
-
-def test_a_growth_compacted_run_is_a_setting_of_its_own_and_an_older_table_was_the_servo(tmp_path):
-    """Runs compacted by growth (``compaction.method``) at the servo's settings otherwise: their own setting
-    (``/growth``), paired by seed with the servo's; a table written before the column existed reads as the servo."""
-    old = pd.DataFrame(rows(ABSORBING, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "compaction"])
-    old.to_csv(tmp_path / "old.csv", index=False)
-    grown = pd.DataFrame(rows({**ABSORBING, "compaction": "growth"}, [0.33, 0.32]), columns=quasistatic.COLUMNS)
-    grown.to_csv(tmp_path / "grown.csv", index=False)
-    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "grown.csv")
-    assert sorted(quasistatic.setting(frame).unique()) == ["ramp/0.4", "ramp/0.4/growth"]
-    d = quasistatic.differences(frame, reference="ramp/0.4").set_index("boundary").loc["ramp/0.4/growth"]
-    assert d["seeds"] == 2
-    assert d["d_qp_star"] == pytest.approx(0.02)
-
-
-def test_a_longer_ramp_is_a_setting_of_its_own_and_an_older_table_had_the_default_ramp(tmp_path):
-    """A ramped start of another length (``loading.ramp_periods``) is its own setting (``/ramp r``), paired by seed
-    with the default ramp's; a table written before the column existed reads as the default ramp."""
-    old = pd.DataFrame(rows(ABSORBING, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != "ramp_periods"])
-    old.to_csv(tmp_path / "old.csv", index=False)
-    longer = pd.DataFrame(rows({**ABSORBING, "ramp_periods": 60.0}, [0.29, 0.33]), columns=quasistatic.COLUMNS)
-    longer.to_csv(tmp_path / "longer.csv", index=False)
-    frame = quasistatic.table(tmp_path / "old.csv", tmp_path / "longer.csv")
-    assert sorted(quasistatic.setting(frame).unique()) == ["ramp/0.4", "ramp/0.4/ramp 60"]
-    d = quasistatic.differences(frame, reference="ramp/0.4").set_index("boundary").loc["ramp/0.4/ramp 60"]
-    assert d["seeds"] == 2
-    assert d["d_qp_star"] == pytest.approx(0.005)
+    assert d["d_qp_star"] == pytest.approx(d_qp_star)
 
 
 def test_a_run_a_guard_stopped_is_left_out_of_the_table_and_listed_with_its_reason(tmp_path):
