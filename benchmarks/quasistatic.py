@@ -7,7 +7,12 @@ tabulates, per run, from its stored series and snapshots
 ``start_gap_rms``, ``stress_gap_rms`` / ``stress_gap_max``), the time-averaged gaps between contacts and walls,
 the lateral stress against p, the estimated and measured wave periods, and the steady state ((q/p)* with its
 95 % interval, peak, phi, z, a_c, a_ln), and the steps of the compaction that made the run's packing (whichever
-run made it).  Usage::
+run made it).  ``period_measured_steps`` is the highest peak of the window's periodogram
+(``reduce.standing_wave``): the wave's period where the walls ring (the paper's walls: 2.8-3.0x the affine
+estimate), but once the absorbing walls have taken the wave out, the slow fluctuations of the flow, whose red
+spectrum peaks at the search's edge (an eighth of the window): at 4,000 disks a strain of 0.0063-0.0084 at
+every kappa (1e3-1e5) and I (5e-4-2e-3) against the edge's 0.0088, so there it is no period of the sample's.
+The ``start_*`` columns are ``reduce.shear_start``'s.  Usage::
 
     python -m benchmarks.quasistatic runs/quasistatic [more campaigns or --csv tables ...] [--csv out.csv]
         [--reference ramp/0.4]
@@ -34,6 +39,7 @@ COLUMNS = [
     "absorber",
     "memory",
     "ramp_periods",
+    "ramp_inertial_stress",
     "kappa",
     "inertial_number",
     "rest",
@@ -41,6 +47,10 @@ COLUMNS = [
     "wave_amplitude",
     "wave_band_amplitude",
     "start_gap_rms",
+    "start_sxx_max",
+    "start_sxx_min",
+    "start_syy_max",
+    "start_syy_max_strain",
     "stress_gap_rms",
     "stress_gap_max",
     "sxx_gap_steady",
@@ -81,6 +91,7 @@ def run_row(run_dir: Path) -> dict:
         "absorber": params["loading"]["absorber"],
         "memory": params["loading"]["absorber_memory"],
         "ramp_periods": params["loading"]["ramp_periods"],
+        "ramp_inertial_stress": params["loading"].get("ramp_inertial_stress"),  # runs of before the key: none
         "kappa": params["material"]["stiffness_level"],
         "inertial_number": params["loading"]["inertial_number"],
         "rest": params["compaction"]["unbalanced_force"],
@@ -95,6 +106,7 @@ def run_row(run_dir: Path) -> dict:
         "compaction_steps": info["preparation"].get("compaction_steps"),  # the packing's, made here or reused
         # The packing's series is the run's from its start (made here or reused): the compaction's rows are in it.
         "compaction_overshoot": reduce.compaction_overshoot(dense, pressure)["compaction_overshoot"],
+        **reduce.shear_start(dense, params["loading"]["steady_state_start"], pressure),
     }
 
 
@@ -144,6 +156,7 @@ def table(*sources: Path) -> pd.DataFrame:
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS)
     frame["rest"] = frame["rest"].fillna(NUMERICS["rest"])  # tables written before the column: the default rest
     frame["ramp_periods"] = frame["ramp_periods"].fillna(RAMP_PERIODS)  # ... and the default ramp
+    frame["ramp_inertial_stress"] = pd.to_numeric(frame["ramp_inertial_stress"])  # null (None, NaN): no floor
     # ... and the servo, the only method then.
     frame["compaction"] = frame["compaction"].astype(object).where(frame["compaction"].notna(), "servo")
     frame = frame.drop_duplicates(RUN_KEYS, keep="last")
@@ -163,6 +176,8 @@ DIFFERENCES = (
     "wave_band_amplitude",
     "stress_gap_rms",
     "start_gap_rms",
+    "start_sxx_max",
+    "start_sxx_min",
     "compaction_steps",
 )
 
@@ -183,13 +198,16 @@ RAMP_PERIODS = config.Loading().ramp_periods
 def setting(frame: pd.DataFrame) -> pd.Series:
     """Each run's setting, named as in the README's tables: ``start/absorber`` for walls (``impulsive/none`` the
     paper's; ``/memory m`` where the absorber's memory is not 2; ``/ramp r`` where a ramp is not
-    ``RAMP_PERIODS`` long), ``periodic`` for the cell, then ``kappa k``,
+    ``RAMP_PERIODS`` long; ``/floor f`` where ``loading.ramp_inertial_stress`` floors it), ``periodic`` for the
+    cell, then ``kappa k``,
     ``I i``, ``rest r`` (the compaction's unbalanced force) and ``growth`` (``compaction.method``) where they are not
     the demo's."""
     key = frame["start"] + "/" + frame["absorber"].map(lambda a: "none" if pd.isna(a) else f"{a:g}")
     key = key + frame["memory"].map(lambda m: "" if m == 2.0 else f"/memory {m:g}")
     ramped = (frame["start"] == "ramp") & (frame["ramp_periods"] != RAMP_PERIODS)
     key = key + frame["ramp_periods"].map(lambda r: f"/ramp {r:g}").where(ramped, "")
+    floored = (frame["start"] == "ramp") & frame["ramp_inertial_stress"].notna()
+    key = key + frame["ramp_inertial_stress"].map(lambda f: f"/floor {f:g}").where(floored, "")
     key = key.where(frame["boundary"] == "walls", frame["boundary"])
     key = key + frame["kappa"].map(lambda k: "" if k == NUMERICS["kappa"] else f"/kappa {k:g}")
     key = key + frame["inertial_number"].map(lambda i: "" if i == NUMERICS["inertial_number"] else f"/I {i:g}")

@@ -4,7 +4,8 @@
 # disks), seed by seed; the reference is in the sweep (the first campaign's folder, runs/quasistatic_bias_4000,
 # did not survive its machine).  I is shear-only, so a seed's I = 5e-4 run shears the reference's packing (the
 # local launcher compacts it once, then starts the other); a kappa run compacts the seed's disks at its own
-# stiffness.  s = 0.5, b = 1, to 15 %, window from 8 %.
+# stiffness.  s = 0.5, b = 1, to 15 %, window from 8 %.  kappa = 1e5 ramps over 60 estimated periods: the default 3
+# started its shear violently (README, "The boundary for the paper's sizes"; guards.RAMP_ADVICE_STIFFNESS).
 #   granscalp sweep configs/quasistatic_numerics.yaml                   # 40 runs, resumable (kappa 1e5: ~3x steps)
 #   python -m benchmarks.quasistatic runs/quasistatic_numerics --reference ramp/0.4
 campaign:
@@ -29,4 +30,5 @@ sweep:
   zip:
     material.stiffness_level: [1.0e3, 1.0e5, 1.0e4, 1.0e4]
     loading.inertial_number: [1.0e-3, 1.0e-3, 5.0e-4, 1.0e-3]
+    loading.ramp_periods: [3.0, 60.0, 3.0, 3.0]
   replicates: 10

@@ -9,6 +9,13 @@
 #       --out runs/qn_growth03_seed1                       # then seed=3 into runs/qn_growth03_seed3, ...
 #   python -m benchmarks.quasistatic docs/measurements/quasistatic_numerics_4000.csv runs/qn_growth03_seed1 \
 #       --reference ramp/0.4
+# kappa = 1e5 against 1e4 at a 60-period ramp (the default 3 starts a kappa = 1e5 shear violently; README), into the
+# same folders (the kappa = 1e4 packings are reused, the ramp being shear-only):
+#   granscalp sweep configs/quasistatic_numerics_growth.yaml --set loading.ramp_periods=60 \
+#       --set 'sweep.zip={material.stiffness_level: [1.0e5, 1.0e4], loading.inertial_number: [1.0e-3, 1.0e-3]}' \
+#       --set sample.seed=1 --set sweep.replicates=2 --out runs/qn_growth03_seed1     # then seed=3, 5
+#   python -m benchmarks.quasistatic docs/measurements/quasistatic_numerics_4000.csv \
+#       --reference "ramp/0.4/ramp 60/growth"
 campaign:
   name: quasistatic_numerics_growth
   out: runs/quasistatic_numerics_growth

@@ -208,8 +208,10 @@ def finalize_run(run_dir: Path, spec: RunSpec, build: engine.Build, wall_time_s:
     reduced = reduce.reduce_snapshots(snapshots, thickness, **analysis)
     dense = reduce.series(tables["history"], thickness)
     period = wave_period_estimate(snapshots, spec.params)
-    summary = reduce.steady_state(reduced, dense, spec.params["loading"]["steady_state_start"], period)
-    summary.update(reduce.compaction_overshoot(dense, spec.params["loading"]["confining_pressure"]))
+    loading = spec.params["loading"]
+    summary = reduce.steady_state(reduced, dense, loading["steady_state_start"], period)
+    summary.update(reduce.compaction_overshoot(dense, loading["confining_pressure"]))
+    summary.update(reduce.shear_start(dense, loading["steady_state_start"], loading["confining_pressure"]))
     summary["compaction_steps"] = engine_info.get("preparation", {}).get("compaction_steps")
     curve = grading.curve_for(spec.params["sample"])
     summary["psd_fit_error"] = psd.fit_error(curve, snapshots[0]["bodies"]["r"].to_numpy() * 2.0)

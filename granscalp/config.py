@@ -344,6 +344,13 @@ class Loading:
     ramp_periods: float = _f(
         3.0, POSITIVE, "with start: ramp, the ramp's length in fundamental periods 2 H / c of the sample's wave"
     )
+    ramp_inertial_stress: float | None = _f(
+        None,
+        Number(lo=0.0, lo_open=True, optional=True),
+        "with start: ramp, a floor on the ramp's length: long enough that the stress of accelerating the sample to "
+        "its affine velocity field, M v pi / (16 W t T_r), stays below this fraction of p (0.03 with ramp_periods "
+        ">= 30 kept every measured start at kappa = 1e5 gentle: README); null: ramp_periods alone",
+    )
     absorber: float | None = _f(
         None,
         Number(lo=0.0, hi=2.0, lo_open=True, optional=True),

@@ -22,10 +22,34 @@ PERIODIC_DRIVE_LIMIT = 1.0
 WAVE_ADVICE_DISKS = 4000
 
 
+#: The stiffness level from which a ramp shorter than ``RAMP_ADVICE_PERIODS`` estimated (affine) periods is advised
+#: against: at kappa = 1e5 the default ramp of 3 started the shear violently (4,000 disks, seeds 1-2: the contacts'
+#: sxx rose to 2.27 p, then fell to 0.03 p, and (q/p)* came out ~0.01 lower than after a ramp of 60); 60 took sxx
+#: to 1.18 p and no lower than 0.91 p; at 1,000 disks ramps of 3, 10, 30, 60 took it to 1.55, 1.54, 1.23, 1.12 p
+#: (README, "The boundary for the paper's sizes").  At kappa = 1e4 the default ramp peaks at 1.29-1.30 p.
+RAMP_ADVICE_STIFFNESS = 1.0e5
+RAMP_ADVICE_PERIODS = 30.0
+#: The ``loading.ramp_inertial_stress`` (over p) the note asks for beside a long ramp: at 1,000 disks, kappa = 1e5,
+#: every start of at least 28.7 periods and at most 0.03 p of inertial stress was gentle (the contacts' sxx within
+#: 1.08-1.23 p, above 0.81 p; at 4,000 disks 1.18 p, above 0.91 p), while 30 periods at 0.057 p (I = 2e-3) took sxx
+#: to 1.38 p, and the floor alone at I = 5e-4 (a ramp of 14 periods) left 1.22 p and 0.76 p (README).  A ramp's
+#: inertial stress grows with the sample's height at fixed periods, so the floor matters from 10,000 disks on.
+RAMP_ADVICE_STRESS = 0.03
+
+
 def advice(params: dict) -> str | None:
     """What a run that may start should know, or None: the paper's walls at a size where their wave is not
-    quasi-static."""
+    quasi-static, or a ramp too short for a stiff sample."""
     loading = params["loading"]
+    level = params["material"]["stiffness_level"]
+    if loading["start"] == "ramp" and level >= RAMP_ADVICE_STIFFNESS and loading["ramp_periods"] < RAMP_ADVICE_PERIODS:
+        return (
+            f"loading.ramp_periods: {loading['ramp_periods']:g} at material.stiffness_level {level:g}: at 1e5 a "
+            "ramp of 3 started the shear violently (4,000 disks: the lateral contact stress up to 2.3 p, then down "
+            "to 0.03 p, and (q/p)* ~0.01 lower than after a ramp of 60; README); for a quasi-static start set "
+            f"loading.ramp_periods: 60 (at least {RAMP_ADVICE_PERIODS:g}) and loading.ramp_inertial_stress: "
+            f"{RAMP_ADVICE_STRESS:g}"
+        )
     if loading["boundary"] != "walls" or loading["start"] != "impulsive" or loading["absorber"] is not None:
         return None
     if params["effects"]["gravity"]:

@@ -150,6 +150,25 @@ def compaction_overshoot(dense: pd.DataFrame, pressure: float) -> dict:
     }
 
 
+def shear_start(dense: pd.DataFrame, start_strain: float, pressure: float) -> dict:
+    """How the shear's start loaded the sample: the contacts' stress over the confining pressure ``pressure`` (Pa)
+    in the shear's rows of the dense series :func:`series` before the steady window (axial strain below
+    ``start_strain``): ``start_sxx_max`` and ``start_sxx_min`` (the lateral stress, which the lateral walls hold
+    at p in a quasi-static start), ``start_syy_max`` and the axial strain of that maximum,
+    ``start_syy_max_strain`` (a spike at a strain far below the flow's peak is the elastic loading outrunning the
+    sample's response: README, "The boundary for the paper's sizes").  NaN without such rows."""
+    rows = dense[(dense["stage"] == "shear") & (dense["strain"] < start_strain - 1e-9)]
+    if not len(rows):
+        return dict.fromkeys(("start_sxx_max", "start_sxx_min", "start_syy_max", "start_syy_max_strain"), np.nan)
+    sxx, syy = rows["sxx"].to_numpy() / pressure, rows["syy"].to_numpy() / pressure
+    return {
+        "start_sxx_max": float(sxx.max()),
+        "start_sxx_min": float(sxx.min()),
+        "start_syy_max": float(syy.max()),
+        "start_syy_max_strain": float(rows["strain"].to_numpy()[np.argmax(syy)]),
+    }
+
+
 def reduce_snapshots(
     snapshots: list[dict], thickness: float = 1.0, exclude_floating: bool = False, n_bins: int = 36
 ) -> pd.DataFrame:

@@ -52,6 +52,7 @@ SHEAR_ONLY = {
         "min_independent_samples",
         "start",
         "ramp_periods",
+        "ramp_inertial_stress",
         "absorber",
         "absorber_memory",
     },

@@ -62,6 +62,33 @@ def test_an_impulsive_start_rings_and_a_ramped_start_with_absorbing_walls_does_n
     assert (compacted == compacted[0]).all()
 
 
+def test_the_starts_load_the_sample_as_the_exported_contacts_say(starts):
+    """``reduce.shear_start`` (the contacts' stress over p before the steady window, in ``summary.csv``) against the
+    snapshots of the same stretch, whose stress is summed from the exported contacts (not the series' getStress):
+    every snapshot lies within the extremes the summary reports (the test prints them).  At 300 disks and
+    kappa = 1e4 the syy maximum is the flow's peak whatever the start (2.77 p impulsive, 2.80 p ramped, measured
+    here); the start's spike is a large, stiff sample's (4,000 disks, kappa = 1e5: README)."""
+    from granscalp import store
+
+    for kind, row in starts.iterrows():
+        reduced = store.read_table(Path(row["run_dir"]) / "result.h5", "reduced")
+        pressure = json.loads((Path(row["run_dir"]) / "params.json").read_text())["loading"]["confining_pressure"]
+        before = reduced[(reduced["stage"] == "shear") & (reduced["strain"] < 0.02 - 1e-9)]
+        assert len(before) >= 3, kind
+        for name, column in (("sxx", "start_sxx"), ("syy", "start_syy")):
+            values = before[name].to_numpy() / pressure
+            assert values.max() <= row[f"{column}_max"] * (1 + 1e-9), (kind, name)
+        sxx = before["sxx"].to_numpy() / pressure
+        assert sxx.min() >= row["start_sxx_min"] * (1 - 1e-9), kind
+        assert row["start_sxx_min"] <= row["start_sxx_max"]
+        assert 0.0 <= row["start_syy_max_strain"] < 0.02
+    for kind, row in starts.iterrows():
+        print(
+            f"{kind}: sxx {row['start_sxx_min']:.3f}-{row['start_sxx_max']:.3f} p, syy up to "
+            f"{row['start_syy_max']:.3f} p at strain {row['start_syy_max_strain']:.4f}"
+        )
+
+
 def test_the_bias_analysis_reads_runs_and_its_own_tables_alike(starts, tmp_path):
     """``benchmarks.quasistatic`` on real runs: its (q/p)* (recomputed from each run's series) is the summary's, and
     a table it wrote (the measurement kept once the run folders are gone) read beside the folder counts each run
@@ -146,6 +173,51 @@ def absorbing_reference(tmp_path_factory, yade_available) -> Path:
         assert done.returncode == 0, done.stderr
 
     return shared(tmp_path_factory, "drive_reference", make)
+
+
+def ramp_inertial_stress_from_the_host(run_dir: Path) -> float:
+    """M v pi / (16 W t T_r p) of a ramped run from what the host has: the grains' mass from the sampled
+    diameters, the box from the compacted packing's snapshot (the shear starts from it), v = the strain rate times
+    its height, T_r the engine's."""
+    from granscalp import store
+
+    params, info = json.loads((run_dir / "params.json").read_text()), engine_info(run_dir)
+    result = run_dir / state.RESULT_FILE
+    key = next(k for k, _, stage in store.snapshot_strains(result) if stage == "compaction")
+    walls = store.read_snapshot_h5(result, key)["walls"]
+    width, height = walls["x_right"] - walls["x_left"], walls["y_top"] - walls["y_bottom"]
+    sample, loading = params["sample"], params["loading"]
+    mass = sum(sample["density"] * np.pi * (d / 2.0) ** 2 * sample["thickness"] for d in params["diameters"])
+    velocity = info["strain_rate"] * height
+    ramp = info["drive"]["ramp_time_s"]
+    return mass * velocity * np.pi / (16.0 * width * sample["thickness"] * ramp * loading["confining_pressure"])
+
+
+def test_a_ramp_floored_by_its_inertial_stress_lasts_as_long_as_that_stress_asks(tmp_path, absorbing_reference):
+    """``loading.ramp_inertial_stress``: the engine's estimate of its ramp's inertial stress is the host's (the
+    mass, box and rate it reports); asked for a quarter of the default ramp's, the same packing ramps 4x as long,
+    at the stress asked, and the ramp still ends (the drive at full speed in the window)."""
+    (reference_dir,) = [p.parent for p in absorbing_reference.glob("*/result.h5")]
+    default = engine_info(reference_dir)["drive"]
+    assert default["ramp_time_s"] == pytest.approx(3.0 * default["wave_period_estimate_s"], rel=1e-12)
+    host = ramp_inertial_stress_from_the_host(reference_dir)
+    print(f"the default ramp's inertial stress: engine {default['ramp_inertial_stress']:.6f} p, host {host:.6f} p")
+    # The snapshot is the compaction's last step, the engine's estimate the shear's first: where the reference made
+    # its packing (not reused), one step of the walls' motion separates the two boxes (the estimate 1.4e-7 apart at 300
+    # disks); a slip in the formula's constants would be of order 1.
+    assert default["ramp_inertial_stress"] == pytest.approx(host, rel=1e-6)
+    asked = default["ramp_inertial_stress"] / 4.0
+    out = tmp_path / "c"
+    copy_packings(absorbing_reference, out)
+    done = sweep(out, *ABSORBING, "--set", f"loading.ramp_inertial_stress={asked!r}")
+    assert done.returncode == 0, done.stderr
+    (run_dir,) = [p.parent for p in out.glob("*/result.h5")]
+    floored = engine_info(run_dir)["drive"]
+    assert floored["wave_period_estimate_s"] == pytest.approx(default["wave_period_estimate_s"], rel=1e-12)
+    assert floored["ramp_time_s"] == pytest.approx(4.0 * default["ramp_time_s"], rel=1e-9)
+    assert floored["ramp_inertial_stress"] == pytest.approx(asked, rel=1e-9)
+    shear = series(run_dir, "shear")
+    assert shear["time"].iloc[-1] - shear["time"].iloc[0] > floored["ramp_time_s"]
 
 
 def test_kill_9_mid_shear_with_absorbing_walls_resumes_as_the_uninterrupted_run(tmp_path, absorbing_reference):

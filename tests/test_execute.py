@@ -206,6 +206,34 @@ def test_the_plan_notes_the_papers_walls_where_their_wave_is_not_quasi_static(tm
     assert result.output.count("note: loading.start: impulsive") == 1
 
 
+def test_the_plan_notes_a_ramp_too_short_for_a_stiff_sample(tmp_path):
+    """guards.advice: walls started by a ramp of fewer than guards.RAMP_ADVICE_PERIODS estimated periods at
+    stiffness_level guards.RAMP_ADVICE_STIFFNESS or more get a note naming the keys; a longer ramp, a softer
+    contact or another start none (the cell has no ramp: config refuses it)."""
+    from granscalp import guards
+
+    stiff = f"material.stiffness_level={guards.RAMP_ADVICE_STIFFNESS:g}"
+    ramp = ("loading.start=ramp", "loading.absorber=0.4")
+    noted = plan.make(tiny(stiff, *ramp), tmp_path / "a", retry_failed=False)
+    assert noted.todo
+    assert set(noted.notes) == set(noted.todo)
+    (line,) = noted.note_lines()
+    assert line.startswith("note: loading.ramp_periods: 3 at material.stiffness_level 100000:"), line
+    assert f"set loading.ramp_periods: 60 (at least {guards.RAMP_ADVICE_PERIODS:g}) and" in line
+    assert f"loading.ramp_inertial_stress: {guards.RAMP_ADVICE_STRESS:g}" in line
+    # The inertial-stress floor alone does not make a short ramp quasi-static (I = 5e-4: README): still noted.
+    floored = plan.make(
+        tiny(stiff, *ramp, f"loading.ramp_inertial_stress={guards.RAMP_ADVICE_STRESS:g}"), tmp_path / "w", False
+    )
+    assert floored.notes
+    for overrides in (
+        (stiff, *ramp, f"loading.ramp_periods={guards.RAMP_ADVICE_PERIODS:g}"),
+        (f"material.stiffness_level={guards.RAMP_ADVICE_STIFFNESS / 2:g}", *ramp),
+        (stiff, "loading.start=affine", "loading.absorber=0.4"),
+    ):
+        assert plan.make(tiny(*overrides), tmp_path / "b", retry_failed=False).notes == {}, overrides
+
+
 def test_runs_sharing_a_packing_wait_for_the_one_making_it_and_checkpointed_runs_start_first(tmp_path):
     """The local launcher's choice of the next run (the engine-side of it: test_checkpoints)."""
     from collections import deque

@@ -48,15 +48,19 @@ def test_tables_written_in_two_sessions_pair_by_seed_and_a_run_found_twice_count
         pytest.param("rest", PAPER, 0.05, [0.32, 0.34], "impulsive/none", "impulsive/none/rest 0.05", 0.025, id="rest"),
         pytest.param("compaction", ABSORBING, "growth", [0.33, 0.32], "ramp/0.4", "ramp/0.4/growth", 0.02, id="growth"),
         pytest.param("ramp_periods", ABSORBING, 60.0, [0.29, 0.33], "ramp/0.4", "ramp/0.4/ramp 60", 0.005, id="ramp"),
+        pytest.param(
+            "ramp_inertial_stress", ABSORBING, 0.03, [0.29, 0.33], "ramp/0.4", "ramp/0.4/floor 0.03", 0.005, id="floor"
+        ),
     ],
 )
 def test_a_setting_off_the_default_is_its_own_and_an_older_table_had_the_default(
     tmp_path, column, base, value, values, reference, named, d_qp_star
 ):
     """A run off the default in one column (the compaction's unbalanced force, ``/rest r``; ``compaction.method``,
-    ``/growth``; ``loading.ramp_periods`` of a ramped start, ``/ramp r``) is its own setting, paired by seed with
-    the default's; a table written before the column existed reads as the default (the rest 0.01, the servo, the
-    ramp of 3 periods), so its rows stay the default's setting."""
+    ``/growth``; ``loading.ramp_periods`` of a ramped start, ``/ramp r``; ``loading.ramp_inertial_stress``,
+    ``/floor f``) is its own setting, paired by seed with the default's; a table written before the column existed
+    reads as the default (the rest 0.01, the servo, the ramp of 3 periods, no floor), so its rows stay the
+    default's setting."""
     old = pd.DataFrame(rows(base, [0.30, 0.31]), columns=[c for c in quasistatic.COLUMNS if c != column])
     old.to_csv(tmp_path / "old.csv", index=False)
     off = pd.DataFrame(rows({**base, column: value}, values), columns=quasistatic.COLUMNS)

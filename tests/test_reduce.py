@@ -229,3 +229,19 @@ def test_the_absorbing_walls_force_law():
     assert absorber.lateral_force(2000.0, 30.0, 10.0) == 2020.0
     assert absorber.running_mean(10.0, 20.0, 0.25) == 12.5
     assert absorber.stability(1.0e5, 1.0e-5, 2.0) == pytest.approx(0.5)
+
+
+def test_the_shears_start_is_read_from_the_shear_before_the_window_only():
+    """``reduce.shear_start``: the compaction's rows and the window's are left out, stresses are over p, and a
+    series without a shear before the window gives NaN."""
+    dense = pd.DataFrame(
+        {
+            "stage": ["compaction", "shear", "shear", "shear", "shear"],
+            "strain": [0.0, 0.0, 0.004, 0.01, 0.03],
+            "sxx": [9.0, 1.0, 1.5, 0.5, 0.1],
+            "syy": [9.0, 1.0, 3.0, 2.0, 5.0],
+        }
+    )
+    out = reduce.shear_start(dense, start_strain=0.02, pressure=0.5)
+    assert out == {"start_sxx_max": 3.0, "start_sxx_min": 1.0, "start_syy_max": 6.0, "start_syy_max_strain": 0.004}
+    assert all(np.isnan(v) for v in reduce.shear_start(dense, start_strain=0.0, pressure=0.5).values())

@@ -5,7 +5,10 @@ with a velocity jump, and the wave it starts rings between them, weakly damped (
 sample's size).  This part offers, for the shear only:
 
 - ``start: ramp``: the driven walls' speed ramps as (1 - cos(pi t / T_r)) / 2 over ``ramp_periods`` fundamental
-  periods T = 2 H / c, so that the drive has little content at the sample's frequencies;
+  periods T = 2 H / c, so that the drive has little content at the sample's frequencies, or longer, so that the
+  stress of accelerating the grains to the affine field, M v pi / (16 W t T_r), stays below
+  ``ramp_inertial_stress`` p (a stiff, large sample: its period is short against the time its accelerating mass
+  needs; README);
 - ``start: affine``: full speed at once, with every grain given the affine velocity of the axial drive
   (v_y = -rate (y - y_mid)), so that no velocity jump meets the grains;
 - ``absorber``: a Lysmer-Kuhlemeyer dashpot C = factor x Z x wall length x thickness (Z = rho c, the sample's
@@ -51,7 +54,8 @@ class WallDrive:
     boundary : boundary.WallBox
         The walls.
     loading : dict
-        The resolved ``loading`` section: ``start``, ``ramp_periods``, ``absorber``, ``absorber_memory``.
+        The resolved ``loading`` section: ``start``, ``ramp_periods``, ``ramp_inertial_stress``, ``absorber``,
+        ``absorber_memory``.
     pressure, thickness : float
         Confining pressure (Pa) and disk thickness (m).
     engines : list of dict
@@ -64,6 +68,7 @@ class WallDrive:
         self.boundary = boundary
         self.kind = str(loading["start"])
         self.ramp_periods = float(loading["ramp_periods"])
+        self.ramp_stress = loading["ramp_inertial_stress"]
         self.factor = loading["absorber"]
         self.memory = float(loading["absorber_memory"])
         self.pressure = pressure
@@ -126,7 +131,18 @@ class WallDrive:
             raise RuntimeError("drive: no grain contacts to estimate the wave speed from")
         wave = kinematics.affine_wave(sx, sy, mass, x1 - x0, y1 - y0)
         st.wave_speed, st.wave_period_estimate = wave["wave_speed"], wave["period"]
-        st.ramp_time = self.ramp_periods * st.wave_period_estimate if self.kind == "ramp" else 0.0
+        if self.kind == "ramp":
+            # Accelerating the grains to the affine field v_y = -rate (y - y_mid) takes, at each driven wall,
+            # rho H u' / 4 = M u' / (4 W t) for a wall speed u(t) = (v / 2) (1 - cos(pi t / T_r)) / 2, at most
+            # M v pi / (16 W t T_r).
+            width = x1 - x0
+            inertial = mass * st.drive_velocity * math.pi / (16.0 * width * self.thickness * self.pressure)
+            st.ramp_time = self.ramp_periods * st.wave_period_estimate
+            if self.ramp_stress is not None:
+                st.ramp_time = max(st.ramp_time, inertial / float(self.ramp_stress))
+            st.ramp_inertial_stress = inertial / st.ramp_time
+        else:
+            st.ramp_time = 0.0
         st.memory_time = self.memory * st.wave_period_estimate
         if self.factor is not None:
             f = float(self.factor)
@@ -214,6 +230,7 @@ class WallDrive:
             "wave_period_estimate_s": st.wave_period_estimate,
             "wave_period_estimate_steps": st.wave_period_estimate / dt,
             "ramp_time_s": st.ramp_time,
+            "ramp_inertial_stress": st.ramp_inertial_stress,
             "memory_time_s": st.memory_time,
             "dashpots": st.dashpots,
             # The driven walls' positions against the drive's at the end (m, inward positive: behind the drive).

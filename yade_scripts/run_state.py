@@ -90,6 +90,9 @@ class DriveState:
         The fundamental period 2 H / c_y (s).
     ramp_time : float
         The ramp's length (s; 0: no ramp).
+    ramp_inertial_stress : float
+        The ramp's largest stress of accelerating the grains to their affine velocity field, over p: M v pi /
+        (16 W t T_r) (0: no ramp).
     memory_time : float
         The time constant (s) of the running means the dashpots act against.
     dashpots : list of float
@@ -114,6 +117,7 @@ class DriveState:
     wave_speed: list = field(default_factory=list)
     wave_period_estimate: float = 0.0
     ramp_time: float = 0.0
+    ramp_inertial_stress: float = 0.0
     memory_time: float = 0.0
     dashpots: list = field(default_factory=list)
     start_load: float = 0.0
