@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import os
 import signal
 import sys
@@ -162,6 +163,10 @@ def _targets(cfg: config.Config) -> str:
     return ", ".join(f"{key} {value:g}" for key, value in named if value is not None)
 
 
+def _packings(count: int) -> str:
+    return f"{count} packing" + ("" if count == 1 else "s")
+
+
 def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     """The plan as a table, the refusals, the scenes and what the backend would do (a Slurm job script)."""
     folder = preview.folder
@@ -175,11 +180,16 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
         return
     current, calibration = preview.plan, preview.calibration
     click.echo(f"{len(current.runs)} runs in {folder}, {len(current.todo)} to run (dry run: nothing written)")
+    model = preview.compaction_model
     click.echo(
-        f"estimate: {preview.core_hours:.3g} core-hours of shear for the runs to run (compaction not included), "
-        f"at the rates of {calibration['source']} "
+        f"estimate: {preview.core_hours:.3g} core-hours for the runs to run: {preview.shear_core_hours:.3g} of "
+        f"shear, {preview.compaction_core_hours:.3g} of compaction ({_packings(preview.packings_to_make)} to make; "
+        f"their steps from a fit to {model['rows']} measured compactions, "
+        f"+-{100 * math.expm1(model['residual_sd_log']):.0f} % a packing), at the rates of {calibration['source']} "
         f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"
     )
+    if preview.compaction_beyond:
+        click.echo(f"compaction: priced beyond the measured compactions for {'; '.join(preview.compaction_beyond)}")
     click.echo(f"machine: {preview.machine['text']}")
     if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
         click.echo(

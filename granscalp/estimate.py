@@ -6,7 +6,12 @@ and ``dt = c sqrt(m_min / kn)`` (the cap; measured to hold to 1e-4 over the accu
 machine: ``granscalp calibrate`` (short shears at a few N) writes it to ``~/.cache/granscalp/calibration.json``
 (or ``$GRANSCALP_CALIBRATION``).  Without one, the values measured when this version was made are used
 (``granscalp/calibration.json``, package data).  R is interpolated log-log in N, constant beyond the ends.
-Compaction is not estimated (10-20 % of a run at N = 1000 here).
+
+A compaction's steps come from a fit to measured compactions (``compaction_model``: the inertial time of a mean
+disk under p over the time step, times powers of N, the grading, kappa and the rest), its seconds from the
+calibration's compaction rate where it has one (``granscalp calibrate`` records it), else from the shear's (a
+compaction's particle-step cost 0.78-1.03x the shear's at 1,000-70,000 disks, BENCHMARKS.md).  A packing is
+priced once per campaign, and not at all when it is already made.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import compaction_model
 from .errors import EngineError
 from .grading import COMPACTED_SOLID_FRACTION
 from .state import RunState
@@ -155,12 +161,40 @@ def shear_core_hours(params: dict, diameters: np.ndarray, calibration: dict, spe
     return n * shear_steps(params, diameters) / (speed * rate(n, calibration)) / 3600.0
 
 
+def compaction_rate(n_particles: int, calibration: dict) -> float:
+    """Particle-steps per second per core of a compaction at ``n_particles``: the calibration's compaction rates
+    where every point has one, else its shear rates (:func:`rate`)."""
+    points = calibration["points"]
+    if all("compaction_particle_steps_per_s" in p for p in points):
+        key = "compaction_particle_steps_per_s"
+        return rate(n_particles, {"points": [{**p, "particle_steps_per_s": p[key]} for p in points]})
+    return rate(n_particles, calibration)
+
+
+def compaction_steps(params: dict, diameters: np.ndarray, model: dict | None = None) -> float:
+    """Estimated steps of a run's compaction (``compaction_model``; the shipped fit unless ``model``)."""
+    model = model or compaction_model.load()
+    return compaction_model.predict(model, compaction_model.facts(params, diameters))
+
+
+def compaction_core_hours(
+    params: dict, diameters: np.ndarray, calibration: dict, speed: float = 1.0, model: dict | None = None
+) -> float:
+    """Estimated core-hours of a run's compaction, on a machine ``speed`` times the calibration's."""
+    n = len(diameters)
+    return n * compaction_steps(params, diameters, model) / (speed * compaction_rate(n, calibration)) / 3600.0
+
+
 def measured_point(engine_info: dict, n_particles: int) -> dict:
-    """A calibration point from a finished run's ``engine.json``."""
-    return {
+    """A calibration point from a finished run's ``engine.json`` (shear, and compaction when the run made it)."""
+    point = {
         "n_particles": n_particles,
         "particle_steps_per_s": n_particles * engine_info["shear_steps"] / engine_info["timings"]["shear_s"],
     }
+    prep = engine_info.get("preparation", {})
+    if prep.get("compaction_steps") and prep.get("compaction_s"):
+        point["compaction_particle_steps_per_s"] = n_particles * prep["compaction_steps"] / prep["compaction_s"]
+    return point
 
 
 def write_calibration(points: list[dict]) -> Path:

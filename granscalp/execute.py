@@ -34,6 +34,7 @@ import pandas as pd
 
 from . import (
     campaign,
+    compaction_model,
     config,
     engine,
     estimate,
@@ -333,7 +334,8 @@ class Preview:
     plan: Plan | None = None
     #: Such a sweep's first ``DRY_RUN_ROWS`` runs.
     first: list[RunSpec] = field(default_factory=list)
-    #: Per run of the plan: its swept values, seed, action and the estimate of its shear's cost.
+    #: Per run of the plan: its swept values, seed, action and the estimates of its shear's and its compaction's
+    #: cost (the compaction's only on the first run to make a packing not yet made).
     rows: list[dict] = field(default_factory=list)
     #: The rates the estimate used (``estimate.load_calibration``).
     calibration: dict = field(default_factory=dict)
@@ -341,13 +343,32 @@ class Preview:
     machine: dict = field(default_factory=dict)
     #: Per point, the seeds and core-hours its targets are predicted to need (``scatter.predict``; [] without one).
     prediction: list[dict] = field(default_factory=list)
+    #: The compaction's fit (``compaction_model.load``) and, per fact, the packings it prices beyond what was
+    #: measured (``compaction_model.outside``).
+    compaction_model: dict = field(default_factory=dict)
+    compaction_beyond: list[str] = field(default_factory=list)
     #: The backend's text blocks (:meth:`Backend.preview`).
     backend_text: list[str] = field(default_factory=list)
 
     @property
     def core_hours(self) -> float:
-        """Estimated core-hours of shear of the runs to run (compaction not included)."""
+        """Estimated core-hours of the runs to run: their shear and the packings they make."""
+        return self.shear_core_hours + self.compaction_core_hours
+
+    @property
+    def shear_core_hours(self) -> float:
+        """Estimated core-hours of shear of the runs to run."""
         return sum(row["shear_core_h"] for row in self.rows if row["action"] == "run")
+
+    @property
+    def compaction_core_hours(self) -> float:
+        """Estimated core-hours of the compactions of the packings the runs to run make."""
+        return sum(row["compaction_core_h"] for row in self.rows if row["action"] == "run")
+
+    @property
+    def packings_to_make(self) -> int:
+        """How many packings the runs to run make."""
+        return sum(1 for row in self.rows if row["action"] == "run" and row["compaction_steps"])
 
 
 def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = False) -> Preview:
@@ -363,22 +384,32 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     current = plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder))
     calibration = estimate.load_calibration()
     machine = estimate.machine_check(calibration)
-    rows, disks = [], {}
+    model = compaction_model.load()
+    rows, disks, packings, beyond = [], {}, set(), []
     for r in current.runs:
         row = {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
         if r.run_id in current.refused:  # its grading or box cannot be made: nothing to sample or price
-            rows.append(row | {"box_width_dmax": None, "shear_steps": None, "shear_core_h": 0.0})
+            none = {"box_width_dmax": None, "shear_steps": None, "shear_core_h": 0.0}
+            rows.append(row | none | {"compaction_steps": None, "compaction_core_h": 0.0})
             continue
         diameters = campaign.diameters_for(r.params)
         disks[r.run_id] = len(diameters)
-        rows.append(
-            row
-            | {
-                "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
-                "shear_steps": estimate.shear_steps(r.params, diameters),
-                "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),
-            }
-        )
+        row |= {
+            "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
+            "shear_steps": estimate.shear_steps(r.params, diameters),
+            "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),
+            "compaction_steps": None,
+            "compaction_core_h": 0.0,
+        }
+        packing = campaign.packing_path(folder, r)
+        if row["action"] == "run" and packing not in packings and not packing.is_file():
+            packings.add(packing)
+            row["compaction_steps"] = estimate.compaction_steps(r.params, diameters, model)
+            row["compaction_core_h"] = estimate.compaction_core_hours(
+                r.params, diameters, calibration, machine["ratio"], model
+            )
+            beyond += compaction_model.outside(model, compaction_model.facts(r.params, diameters))
+        rows.append(row)
     prediction = []
     if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
         priced = [r for r in current.runs if r.run_id in disks]
@@ -394,5 +425,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
         prediction=prediction,
         calibration=calibration,
         machine=machine,
+        compaction_model=model,
+        compaction_beyond=compaction_model.describe_outside(model, beyond),
         backend_text=backend.preview(folder, current),
     )

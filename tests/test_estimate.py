@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from granscalp import estimate, store
+from granscalp import campaign, compaction_model, config, estimate, execute, store
 
-from .conftest import TINY, invoke
+from .conftest import ROOT, TINY, invoke
 
 
 def test_the_rate_is_interpolated_log_log_and_held_beyond_the_ends():
@@ -56,6 +58,10 @@ def test_calibrate_writes_the_rates_the_dry_run_then_uses(tmp_path, monkeypatch,
     data = json.loads(target.read_text())
     assert [p["n_particles"] for p in data["points"]] == [120, 200]
     assert all(p["particle_steps_per_s"] > 1e4 for p in data["points"])
+    # ... and each point's compaction rate, which the compaction's estimate then uses.
+    assert all(p["compaction_particle_steps_per_s"] > 1e4 for p in data["points"])
+    compaction = [p["compaction_particle_steps_per_s"] for p in data["points"]]
+    assert [estimate.compaction_rate(n, data) for n in (120, 200)] == pytest.approx(compaction)
     dry = invoke("sweep", str(TINY), "--out", str(tmp_path / "c"), "--dry-run")
     assert dry.exit_code == 0, dry.output
     assert f"at the rates of {target}" in dry.output
@@ -146,3 +152,101 @@ def test_the_dry_run_says_when_its_calibration_is_another_machine_s(tmp_path, mo
         machine = next(x for x in dry.output.splitlines() if x.startswith("machine:"))
         assert ("FOREIGN" in machine) == (name == "fast"), machine
     assert hours["fast"] / hours["same"] == pytest.approx(5.0, rel=0.02)  # this machine is 5x slower
+
+
+# ------------------------------------------------------------------ the compaction's estimate
+def test_the_compaction_fit_recovers_a_known_law_and_fits_only_what_its_rows_vary_in():
+    """Rows made from a known law (with a known scatter) give back its coefficients within their errors; a term
+    the rows do not vary in (here the boundary) is not fitted, and its fact is then reported as outside."""
+    rng = np.random.default_rng(7)
+    law = {"intercept": 4.0, "log_n": 0.25, "log_grading": 0.2, "log_kappa": 0.1, "log_rest": -0.35, "growth": 0.1}
+    rows = []
+    for n in (1000, 4000, 10000, 70000):
+        for grading in (1.2, 1.6, 2.5):
+            for kappa, rest, method in itertools.product((1e3, 1e4, 1e5), (0.01, 0.2), ("servo", "growth")):
+                fact = {
+                    "n_particles": n,
+                    "grading": grading,
+                    "kappa": kappa,
+                    "rest": rest,
+                    "method": method,
+                    "boundary": "walls",
+                    "inertial_steps": 500.0 * grading,
+                }
+                log_ratio = law["intercept"] + sum(
+                    c * compaction_model.TERMS[t](fact) for t, c in law.items() if t != "intercept"
+                )
+                rows.append(fact | {"steps": fact["inertial_steps"] * np.exp(log_ratio + rng.normal(0.0, 0.1))})
+    model = compaction_model.fit(rows)
+    assert set(model["coefficients"]) == set(law)  # no "periodic": every row is walled
+    for term, value in law.items():
+        assert abs(model["coefficients"][term] - value) < 3 * model["standard_errors"][term], term
+    assert model["residual_sd_log"] == pytest.approx(0.1, rel=0.25)
+    cell = rows[0] | {"boundary": "periodic", "n_particles": 200}
+    assert compaction_model.outside(model, cell) == [("n_particles", 200), ("boundary", "periodic")]
+    assert compaction_model.outside(model, rows[0]) == []
+    found = compaction_model.outside(model, cell) + compaction_model.outside(model, cell | {"n_particles": 400})
+    assert compaction_model.describe_outside(model, found) == [
+        "2 packings at N 200-400 (measured 1e+03-7e+04)",
+        "2 packings at boundary periodic (measured walls)",
+    ]
+
+
+def test_the_shipped_compaction_fit_is_the_fit_of_its_table_and_the_table_that_of_its_sources():
+    """``compaction_steps.json`` is what ``benchmarks.compaction_cost`` fits to docs/measurements/compaction_steps.csv,
+    and that table's rows from the kept measurements are what the collector reads from them again."""
+    from benchmarks import compaction_cost
+
+    table = pd.read_csv(ROOT / compaction_cost.TABLE)
+    shipped = compaction_model.load()
+    refit = compaction_model.fit(table.to_dict("records"))
+    assert shipped["rows"] == refit["rows"] == len(table)
+    for term, value in refit["coefficients"].items():
+        assert shipped["coefficients"][term] == pytest.approx(value, rel=1e-9), term
+    assert shipped["residual_sd_log"] == pytest.approx(refit["residual_sd_log"], rel=1e-9)
+    again = pd.DataFrame(compaction_cost.kept_rows(ROOT / compaction_cost.MEASUREMENTS))
+    kept = table[~table["source"].str.contains(r"\(20\d\d-", regex=True)]  # rows of folders name their date
+    key = compaction_cost.KEY
+    merged = kept.merge(again, on=key, how="outer", indicator=True, suffixes=("", "_again"))
+    assert (merged["_merge"] == "both").all(), merged[merged["_merge"] != "both"][key]
+    assert np.allclose(merged["inertial_steps"], merged["inertial_steps_again"], rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_the_compaction_estimate_is_the_engines_within_the_fit_s_scatter(tiny_campaign):
+    """The steps the dry run prices a packing at against the steps the engine took to make it: within three of
+    the fit's residual sds (of log steps) for each of tiny.yaml's packings (300 disks: below the fit's sizes)."""
+    model = compaction_model.load()
+    runs = sorted(p.parent for p in tiny_campaign.glob("*/result.h5"))
+    assert len(runs) == 2
+    for run_dir in runs:
+        params = json.loads((run_dir / "params.json").read_text())
+        made = json.loads((run_dir / "engine.json").read_text())["preparation"]["compaction_steps"]
+        predicted = estimate.compaction_steps(params, np.asarray(params["diameters"]), model)
+        print(run_dir.name, "engine", made, "estimate", round(predicted))
+        assert abs(np.log(made / predicted)) < 3 * model["residual_sd_log"], (run_dir.name, made, predicted)
+
+
+def test_the_dry_run_prices_each_packing_once_and_a_made_one_not_at_all(tmp_path, monkeypatch):
+    """Two runs that differ in a shear-only key share a packing: only the first is priced; once the packing file
+    exists, neither is; the total is the shear's plus the compaction's."""
+    monkeypatch.setenv("GRANSCALP_CALIBRATION", str(tmp_path / "none.json"))  # the shipped calibration
+    grid = "sweep.grid={s: [0.2], loading.inertial_number: [1.0e-3, 5.0e-4]}"
+    folder = tmp_path / "c"
+    cfg = config.load(TINY, [grid])
+    monkeypatch.setattr(estimate, "machine_check", lambda calibration: {"same": True, "ratio": 1.0, "text": "-"})
+    first = execute.preview(cfg, folder, execute.LocalBackend(1))
+    priced = [row for row in first.rows if row["compaction_steps"]]
+    assert len(first.rows) == 2
+    assert len(priced) == 1
+    assert first.packings_to_make == 1
+    assert first.compaction_core_hours == pytest.approx(priced[0]["compaction_core_h"])
+    assert first.compaction_core_hours > 0
+    assert first.core_hours == pytest.approx(first.shear_core_hours + first.compaction_core_hours)
+    packing = campaign.packing_path(folder, first.plan.runs[0])
+    packing.parent.mkdir(parents=True)
+    packing.write_bytes(b"")
+    again = execute.preview(cfg, folder, execute.LocalBackend(1))
+    assert again.packings_to_make == 0
+    assert again.compaction_core_hours == 0.0
+    assert again.core_hours == pytest.approx(first.shear_core_hours)
