@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from granscalp import campaign, compaction_model, config, sweep
+from granscalp import campaign, compaction_model, config, estimate, sweep
 from granscalp.state import write_atomic
 
 TABLE = Path("docs/measurements/compaction_steps.csv")
@@ -59,7 +59,7 @@ def params_of(n: int, seed: int, size_span: float, kappa: float, rest: float, me
 
 def row(params: dict, diameters: np.ndarray, steps: int, source: str) -> dict:
     """One measured compaction as a table row."""
-    fact = compaction_model.facts(params, diameters)
+    fact = estimate.compaction_facts(params, diameters)
     return {
         "size_span": params["sample"]["size_span"],
         "seed": params["sample"]["seed"],

@@ -1,12 +1,11 @@
 """What a compaction will take before it runs: its steps, from a fit to measured compactions.
 
 A compaction ends when the walls hold p and the grains are at rest, so its length is set by how fast disks move
-under p, not by their contacts: in units of the inertial time of a mean disk, t_i = d_mean sqrt(rho / p), it is
-nearly the same at every grading (h, the rest of the grading's
-weight, is small), and its steps are that time over the time step dt = c sqrt(m_min / kn) (the
-shear's: ``estimate.shear_steps`` counts its steps the same way).  What is left is fitted, by least squares on
-the logarithms of measured compactions (``docs/measurements/compaction_steps.csv``; ``python -m
-benchmarks.compaction_cost --write-model`` writes the fit to the package's ``compaction_steps.json``):
+under p, not by their contacts.  Its steps are counted in the inertial time of a mean disk, t_i = d_mean
+sqrt(rho / p), over the time step dt = c sqrt(m_min / kn) (``estimate.inertial_steps``; the shear's steps are
+counted the same way), and what is left is fitted, by least squares on the logarithms of measured compactions
+(``docs/measurements/compaction_steps.csv``; ``python -m benchmarks.compaction_cost --write-model`` writes the fit
+to the package's ``compaction_steps.json``):
 
     log(steps dt / t_i) = a + beta log(N / 1000) + h log(d_mean / d_min) + k log(kappa / 1e4)
                           + r log(rest / 0.01) + g [method is growth] + q [boundary is periodic]
@@ -23,8 +22,6 @@ import math
 from importlib import resources
 
 import numpy as np
-
-from .yade_scripts import kinematics
 
 #: The regressors of the fit, by name, as functions of one compaction's facts (:func:`facts`).
 TERMS = {
@@ -46,20 +43,9 @@ KINDS = {"method": "methods", "boundary": "boundaries"}
 NAMES = {"n_particles": "N", "grading": "d_mean/d_min", "kappa": "stiffness_level", "rest": "unbalanced_force"}
 
 
-def inertial_steps(params: dict, diameters: np.ndarray) -> float:
-    """t_i / dt: the inertial time of a mean disk under p, d_mean sqrt(rho / p) (s), over the run's time step."""
-    sample, loading, engine = params["sample"], params["loading"], params["engine"]
-    rho, p = float(sample["density"]), float(loading["confining_pressure"])
-    t_i = float(np.mean(diameters)) * math.sqrt(rho / p)
-    m_min = rho * math.pi * (float(np.min(diameters)) / 2) ** 2 * float(sample["thickness"])
-    dt = kinematics.timestep(
-        engine["fixed_timestep"] or engine["timestep_cap"], m_min, kinematics.normal_stiffness(params)
-    )
-    return t_i / dt
-
-
-def facts(params: dict, diameters: np.ndarray) -> dict:
-    """What the model reads of a run: size, stiffness level, rest, method, boundary, d_mean / d_min and t_i / dt."""
+def facts(params: dict, diameters: np.ndarray, inertial_steps: float) -> dict:
+    """What the model reads of a run: size, stiffness level, rest, method, boundary, d_mean / d_min and
+    ``inertial_steps``, t_i / dt (``estimate.inertial_steps``)."""
     return {
         "n_particles": len(diameters),
         "kappa": float(params["material"]["stiffness_level"]),
@@ -67,7 +53,7 @@ def facts(params: dict, diameters: np.ndarray) -> dict:
         "method": params["compaction"].get("method", "servo"),
         "boundary": params["loading"].get("boundary", "walls"),
         "grading": float(np.mean(diameters) / np.min(diameters)),
-        "inertial_steps": inertial_steps(params, diameters),
+        "inertial_steps": float(inertial_steps),
     }
 
 

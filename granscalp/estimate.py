@@ -131,15 +131,31 @@ def machine_check(calibration: dict) -> dict:
     }
 
 
+def timestep(params: dict, diameters: np.ndarray) -> float:
+    """A run's time step (s): its fixed one, or its cap c sqrt(m_min / kn) (the engine's in every run measured)."""
+    sample, engine = params["sample"], params["engine"]
+    m_min = float(sample["density"]) * math.pi * (float(np.min(diameters)) / 2) ** 2 * float(sample["thickness"])
+    return kinematics.timestep(engine["fixed_timestep"] or engine["timestep_cap"], m_min, normal_stiffness(params))
+
+
 def shear_steps(params: dict, diameters: np.ndarray) -> float:
     """Steps of the shear stage of a run (its parameters, its sampled diameters in m)."""
-    sample, loading, engine = params["sample"], params["loading"], params["engine"]
+    sample, loading = params["sample"], params["loading"]
     rho, p = float(sample["density"]), float(loading["confining_pressure"])
     d_inertial = kinematics.inertial_diameter(diameters, loading["inertial_diameter"])
     rate_ = kinematics.strain_rate(loading["inertial_number"], d_inertial, rho, p)
-    m_min = rho * math.pi * (float(diameters.min()) / 2) ** 2 * float(sample["thickness"])
-    dt = kinematics.timestep(engine["fixed_timestep"] or engine["timestep_cap"], m_min, normal_stiffness(params))
-    return float(loading["axial_strain"]) / (rate_ * dt)
+    return float(loading["axial_strain"]) / (rate_ * timestep(params, diameters))
+
+
+def inertial_steps(params: dict, diameters: np.ndarray) -> float:
+    """t_i / dt: the inertial time of a mean disk under p, d_mean sqrt(rho / p) (s), over the run's time step."""
+    rho, p = float(params["sample"]["density"]), float(params["loading"]["confining_pressure"])
+    return float(np.mean(diameters)) * math.sqrt(rho / p) / timestep(params, diameters)
+
+
+def compaction_facts(params: dict, diameters: np.ndarray) -> dict:
+    """What the compaction's fit reads of a run (``compaction_model.facts``)."""
+    return compaction_model.facts(params, diameters, inertial_steps(params, diameters))
 
 
 def box_width_in_dmax(diameters: np.ndarray, aspect_ratio: float = 1.0) -> float:
@@ -174,7 +190,7 @@ def compaction_rate(n_particles: int, calibration: dict) -> float:
 def compaction_steps(params: dict, diameters: np.ndarray, model: dict | None = None) -> float:
     """Estimated steps of a run's compaction (``compaction_model``; the shipped fit unless ``model``)."""
     model = model or compaction_model.load()
-    return compaction_model.predict(model, compaction_model.facts(params, diameters))
+    return compaction_model.predict(model, compaction_facts(params, diameters))
 
 
 def compaction_core_hours(

@@ -408,7 +408,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             row["compaction_core_h"] = estimate.compaction_core_hours(
                 r.params, diameters, calibration, machine["ratio"], model
             )
-            beyond += compaction_model.outside(model, compaction_model.facts(r.params, diameters))
+            beyond += compaction_model.outside(model, estimate.compaction_facts(r.params, diameters))
         rows.append(row)
     prediction = []
     if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
