@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         table = pd.DataFrame(kept_rows(), columns=COLUMNS)
     new = [r for source in args.sources for r in folder_rows(source)]
     table = merged(table, pd.DataFrame(new, columns=COLUMNS))
-    write_atomic(args.table, table.to_csv(index=False, float_format="%.6g"))
+    write_atomic(args.table, table.to_csv(index=False, float_format="%.10g"))
     table = pd.read_csv(args.table)  # the fit is the table's, as written
     model = compaction_model.fit(table.to_dict("records"))
     with pd.option_context("display.width", 200):
