@@ -10,7 +10,7 @@ machine: ``granscalp calibrate`` (short shears at a few N) writes it to ``~/.cac
 A compaction's steps come from a fit to measured compactions (``compaction_model``: the inertial time of a mean
 disk under p over the time step, times powers of N, the grading, kappa and the rest), its seconds from the
 calibration's compaction rate where it has one (``granscalp calibrate`` records it), else from the shear's (a
-compaction's particle-step cost 0.78-1.03x the shear's at 1,000-70,000 disks, BENCHMARKS.md).  A packing is
+compaction ran at 0.56-1.03x the shear's particle-step rate at 1,000-70,000 disks, README).  A packing is
 priced once per campaign, and not at all when it is already made.
 """
 
