@@ -3,6 +3,7 @@ foreign-cores measure, the bare YADE loop, and the table each benchmark prints a
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import time
@@ -184,3 +185,13 @@ def write_table(title: str, table: pd.DataFrame, scene: str) -> None:
     with pd.option_context("display.width", 220, "display.max_columns", None):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     table.to_csv(OUT / f"{title}.csv", index=False)
+
+
+def table_model_arguments(argv: list[str] | None, doc: str, table: Path, model: Path, sources: str):
+    """The command line of a benchmark that adds ``sources`` to a kept ``--table`` and fits it (``--write-model``
+    writes the fit to ``model``): its parsed arguments."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("sources", type=Path, nargs="*", help=sources)
+    parser.add_argument("--table", type=Path, default=table)
+    parser.add_argument("--write-model", action="store_true", help=f"write the fit to {model}")
+    return parser.parse_args(argv)

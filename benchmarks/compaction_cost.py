@@ -13,7 +13,6 @@ the dry run reads.  Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -23,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks import common
 from granscalp import campaign, compaction_model, config, estimate, sweep
 from granscalp.state import write_atomic
 
@@ -119,11 +119,7 @@ def residuals(table: pd.DataFrame, model: dict) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sources", type=Path, nargs="*", help="campaign folders")
-    parser.add_argument("--table", type=Path, default=TABLE)
-    parser.add_argument("--write-model", action="store_true", help=f"write the fit to {MODEL}")
-    args = parser.parse_args(argv)
+    args = common.table_model_arguments(argv, __doc__, TABLE, MODEL, "campaign folders")
     if args.table.is_file():
         table = pd.read_csv(args.table)
     else:

@@ -14,7 +14,6 @@ package's ``seed_scatter.json``, which the dry run reads.  Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from datetime import date
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks import quasistatic
+from benchmarks import common, quasistatic
 from granscalp import scatter
 from granscalp.state import write_atomic
 
@@ -80,11 +79,9 @@ def fits(table: pd.DataFrame) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sources", type=Path, nargs="*", help="campaign folders or benchmarks.quasistatic tables")
-    parser.add_argument("--table", type=Path, default=TABLE)
-    parser.add_argument("--write-model", action="store_true", help=f"write the fits to {MODEL}")
-    args = parser.parse_args(argv)
+    args = common.table_model_arguments(
+        argv, __doc__, TABLE, MODEL, "campaign folders or benchmarks.quasistatic tables"
+    )
     table = pd.read_csv(args.table) if args.table.is_file() else pd.DataFrame(columns=COLUMNS)
     if args.sources:
         table = merged(table, measured(args.sources))
