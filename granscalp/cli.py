@@ -21,6 +21,7 @@ import pandas as pd
 from . import (
     __version__,
     campaign,
+    compaction_model,
     compare,
     config,
     engine,
@@ -163,10 +164,6 @@ def _targets(cfg: config.Config) -> str:
     return ", ".join(f"{key} {value:g}" for key, value in named if value is not None)
 
 
-def _packings(count: int) -> str:
-    return f"{count} packing" + ("" if count == 1 else "s")
-
-
 def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     """The plan as a table, the refusals, the scenes and what the backend would do (a Slurm job script)."""
     folder = preview.folder
@@ -180,10 +177,10 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
         return
     current, calibration = preview.plan, preview.calibration
     click.echo(f"{len(current.runs)} runs in {folder}, {len(current.todo)} to run (dry run: nothing written)")
-    model = preview.compaction_model
+    model, packings = preview.compaction_model, compaction_model.packings(preview.packings_to_make)
     click.echo(
         f"estimate: {preview.core_hours:.3g} core-hours for the runs to run: {preview.shear_core_hours:.3g} of "
-        f"shear, {preview.compaction_core_hours:.3g} of compaction ({_packings(preview.packings_to_make)} to make; "
+        f"shear, {preview.compaction_core_hours:.3g} of compaction ({packings} to make; "
         f"their steps from a fit to {model['rows']} measured compactions, "
         f"+-{100 * math.expm1(model['residual_sd_log']):.0f} % a packing), at the rates of {calibration['source']} "
         f"({calibration.get('machine', '?')}, {calibration.get('measured', '?')})"

@@ -118,6 +118,11 @@ def outside(model: dict, fact: dict) -> list[tuple[str, object]]:
     return out + [(key, fact[key]) for key, kinds in KINDS.items() if fact[key] not in model[kinds]]
 
 
+def packings(count: int) -> str:
+    """``count`` packings, in words ("1 packing", "2 packings")."""
+    return f"{count} packing" + ("" if count == 1 else "s")
+
+
 def describe_outside(model: dict, found: list[tuple[str, object]]) -> list[str]:
     """One phrase per fact of :func:`outside`'s findings over several runs: how many, which values, what was
     measured."""
@@ -132,7 +137,7 @@ def describe_outside(model: dict, found: list[tuple[str, object]]) -> list[str]:
             shown += f" (measured {low:.3g}-{high:.3g})"
         else:
             shown = f"{', '.join(sorted(set(map(str, values))))} (measured {', '.join(model[KINDS[key]])})"
-        phrases.append(f"{len(values)} packing{'s' if len(values) != 1 else ''} at {NAMES.get(key, key)} {shown}")
+        phrases.append(f"{packings(len(values))} at {NAMES.get(key, key)} {shown}")
     return phrases
 
 

@@ -164,9 +164,10 @@ def box_width_in_dmax(diameters: np.ndarray, aspect_ratio: float = 1.0) -> float
     return math.sqrt(area / aspect_ratio) / float(diameters.max())
 
 
-def rate(n_particles: int, calibration: dict) -> float:
-    """Particle-steps per second per core at ``n_particles`` (log-log interpolation of the calibration)."""
-    points = sorted((c["n_particles"], c["particle_steps_per_s"]) for c in calibration["points"])
+def rate(n_particles: int, calibration: dict, key: str = "particle_steps_per_s") -> float:
+    """Particle-steps per second per core at ``n_particles`` (log-log interpolation of the calibration's ``key``:
+    the shear's rate, or a compaction's)."""
+    points = sorted((c["n_particles"], c[key]) for c in calibration["points"])
     n, r = np.log([p[0] for p in points]), np.log([p[1] for p in points])
     return float(np.exp(np.interp(math.log(n_particles), n, r)))
 
@@ -180,10 +181,9 @@ def shear_core_hours(params: dict, diameters: np.ndarray, calibration: dict, spe
 def compaction_rate(n_particles: int, calibration: dict) -> float:
     """Particle-steps per second per core of a compaction at ``n_particles``: the calibration's compaction rates
     where every point has one, else its shear rates (:func:`rate`)."""
-    points = calibration["points"]
-    if all("compaction_particle_steps_per_s" in p for p in points):
-        key = "compaction_particle_steps_per_s"
-        return rate(n_particles, {"points": [{**p, "particle_steps_per_s": p[key]} for p in points]})
+    key = "compaction_particle_steps_per_s"
+    if all(key in p for p in calibration["points"]):
+        return rate(n_particles, calibration, key)
     return rate(n_particles, calibration)
 
 
@@ -193,12 +193,10 @@ def compaction_steps(params: dict, diameters: np.ndarray, model: dict | None = N
     return compaction_model.predict(model, compaction_facts(params, diameters))
 
 
-def compaction_core_hours(
-    params: dict, diameters: np.ndarray, calibration: dict, speed: float = 1.0, model: dict | None = None
-) -> float:
-    """Estimated core-hours of a run's compaction, on a machine ``speed`` times the calibration's."""
-    n = len(diameters)
-    return n * compaction_steps(params, diameters, model) / (speed * compaction_rate(n, calibration)) / 3600.0
+def compaction_core_hours(n_particles: int, steps: float, calibration: dict, speed: float = 1.0) -> float:
+    """Estimated core-hours of a compaction of ``steps`` steps (:func:`compaction_steps`) at ``n_particles``, on a
+    machine ``speed`` times the calibration's."""
+    return n_particles * steps / (speed * compaction_rate(n_particles, calibration)) / 3600.0
 
 
 def measured_point(engine_info: dict, n_particles: int) -> dict:

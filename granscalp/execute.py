@@ -43,6 +43,7 @@ from . import (
     points,
     progress,
     scatter,
+    scene,
     slurm,
     state,
     summary,
@@ -384,7 +385,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     current = plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder))
     calibration = estimate.load_calibration()
     machine = estimate.machine_check(calibration)
-    model = compaction_model.load()
+    model, script_sha256 = compaction_model.load(), engine.script_hash()  # the hash: once, not per run
     rows, disks, packings, beyond = [], {}, set(), []
     for r in current.runs:
         row = {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
@@ -401,14 +402,15 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             "compaction_steps": None,
             "compaction_core_h": 0.0,
         }
-        packing = campaign.packing_path(folder, r)
+        packing = campaign.packing_path(folder, r, scene.preparation_key(r.params, script_sha256))
         if row["action"] == "run" and packing not in packings and not packing.is_file():
             packings.add(packing)
-            row["compaction_steps"] = estimate.compaction_steps(r.params, diameters, model)
+            fact = estimate.compaction_facts(r.params, diameters)
+            row["compaction_steps"] = compaction_model.predict(model, fact)
             row["compaction_core_h"] = estimate.compaction_core_hours(
-                r.params, diameters, calibration, machine["ratio"], model
+                len(diameters), row["compaction_steps"], calibration, machine["ratio"]
             )
-            beyond += compaction_model.outside(model, estimate.compaction_facts(r.params, diameters))
+            beyond += compaction_model.outside(model, fact)
         rows.append(row)
     prediction = []
     if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
