@@ -49,11 +49,10 @@ slurm:                       # granscalp sweep configs/paper.yaml --backend slur
   time: "24:00:00"           # what clusters grant; longer runs go on across requeued jobs
   signal_seconds: 300        # warning before the limit: checkpoint, requeue
   max_requeues: 20
-  # Measured (BENCHMARKS.md, "Scaling"): engine peak RSS 0.27 GB at 1,000 disks, 0.36 GB at 10,000, 0.61 GB at
-  # 30,000, 1.08 GB at 70,000 (a run making its packing; 0.79 GB reusing it; at s = 0.8 0.83 and 0.75 GB);
-  # result.h5 of 31 snapshots parsed and written by the host after the engine exits: 0.44 GB at 30,000, 0.95 GB
-  # at 70,000.  3G is 2.8x the largest.
-  mem: 3G
+  # auto (the default): 1.5x the largest run's predicted peak, from the measured runs of granscalp/memory.json
+  # (BENCHMARKS.md, "Memory and files"): here the 70,000-disk run making its packing, engine ~0.9 GB, the host's
+  # result.h5 of 32 snapshots ~1.1 GB after the engine exits; `--dry-run --backend slurm` prints it.
+  mem: auto
   # One core per run, as engine.threads (default 1): the cheapest in core-hours.  2 threads ran the shear 1.3x
   # faster at 10,000 disks, 1.6-1.7x at 30,000, 1.4-1.7x at 70,000 (the tiled-cell probe: 2.1x at 16,000 and
   # 1.65-1.77x at 64,000, BENCHMARKS.md "What holds the second thread back"); to use them set engine.threads: 2 AND

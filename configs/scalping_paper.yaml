@@ -43,6 +43,6 @@ slurm:
   time: "24:00:00"
   signal_seconds: 300
   max_requeues: 20
-  mem: 8G
+  mem: auto                  # 1.5x the largest run's predicted peak (granscalp/memory.json)
   cpus_per_task: 1
   max_concurrent: 48

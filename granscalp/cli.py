@@ -188,6 +188,8 @@ def _print_dry_run(cfg: config.Config, preview: execute.Preview) -> None:
     if preview.compaction_beyond:
         click.echo(f"compaction: priced beyond the measured compactions for {'; '.join(preview.compaction_beyond)}")
     click.echo(f"machine: {preview.machine['text']}")
+    if preview.memory:
+        click.echo(f"memory: {execute.memory_phrase(preview.memory)}, from granscalp/memory.json")
     if cfg.sweep.target_ci is not None or cfg.sweep.target_difference_ci is not None:
         click.echo(
             f"{_targets(cfg)}: points above them after these runs get more seeds "

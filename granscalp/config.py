@@ -419,7 +419,11 @@ class Slurm:
 
     partition: str | None = _f(None, Pattern(r"[A-Za-z0-9_.,-]+", optional=True), "partition (null: default)")
     time: str = _f("24:00:00", Pattern(r"(\d+-)?\d+(:\d{1,2}){0,2}"), "wall-time limit per task")
-    mem: str = _f("2G", Pattern(r"\d+[KMGT]?"), "memory per task")
+    mem: str = _f(
+        "auto",
+        Pattern(r"auto|\d+[KMGT]?"),
+        "memory per task (auto: the largest run's predicted peak x 1.5, granscalp.memory)",
+    )
     cpus_per_task: int = _f(1, POSITIVE_INT, "CPUs per task")
     max_concurrent: int = _f(50, POSITIVE_INT, "array throttle: tasks running at once")
     job_name: str | None = _f(None, Text(optional=True), "job name (default: the campaign name)")

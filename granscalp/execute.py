@@ -39,6 +39,7 @@ from . import (
     engine,
     estimate,
     launcher,
+    memory,
     plan,
     points,
     progress,
@@ -165,6 +166,18 @@ class SlurmBackend:
         """The ``slurm`` section's resources; the job name ``slurm.job_name`` or the campaign's name."""
         return cls(slurm.resources_of(cfg.slurm), cfg.slurm.job_name or cfg.campaign.name)
 
+    def resources_for(self, folder: Path, current: Plan) -> tuple[dict, str]:
+        """The array's resources for the plan's runs to start, and a line saying how its memory was set:
+        ``slurm.mem: auto`` becomes :func:`memory.slurm_request` of the largest run's predicted peak
+        (:func:`task_memory`)."""
+        if self.resources["mem"] != "auto":
+            return self.resources, f"slurm.mem = {self.resources['mem']} (as configured)"
+        worst = task_memory(folder, current.to_start)
+        request = memory.slurm_request(worst["task_MB"])
+        return {**self.resources, "mem": request}, (
+            f"slurm.mem = auto: --mem={request}, {memory.MARGIN:g} x {memory_phrase(worst)}"
+        )
+
     def launch(self, folder: Path, current: Plan) -> Launched:
         """Write the tasks and the job script, run sbatch and record the job (``slurm.submit``)."""
         todo = [r.run_id for r in current.to_start]
@@ -172,25 +185,53 @@ class SlurmBackend:
             return Launched(
                 waited=False, message=f"slurm: nothing to submit, every run of {folder} is complete or running"
             )
-        script_path, command = slurm.write_submission(folder, todo, self.resources, self.job_name)
+        resources, how = self.resources_for(folder, current)
+        script_path, command = slurm.write_submission(folder, todo, resources, self.job_name)
         job_id = slurm.submit(folder, command, todo, script_path)
         return Launched(
             waited=False,
             message=(
                 f"slurm: submitted job array {job_id} ({len(todo)} tasks, at most "
-                f"{self.resources['max_concurrent']} at once); follow with 'granscalp status {folder}', "
+                f"{self.resources['max_concurrent']} at once; {how}); follow with 'granscalp status {folder}', "
                 f"then 'granscalp collect {folder}'"
             ),
         )
 
     def preview(self, folder: Path, current: Plan) -> list[str]:
         """The job script and the sbatch command (with placeholders for the submission's time stamp)."""
-        if not current.todo:
+        if not current.to_start:
             return []
         where = folder / slurm.SLURM_DIR
         command = slurm.submit_command(where / "array-<stamp>.sh", self.job_name, where / "logs")
-        text = slurm.script(folder, where / "tasks-<stamp>.txt", len(current.todo), self.resources)
-        return ["\n# job script\n" + text, "# submit command\n" + " ".join(command)]
+        resources, how = self.resources_for(folder, current)
+        text = slurm.script(folder, where / "tasks-<stamp>.txt", len(current.to_start), resources)
+        return [f"\n# memory: {how}\n# job script\n" + text, "# submit command\n" + " ".join(command)]
+
+
+def task_memory(folder: Path, runs: list[RunSpec]) -> dict | None:
+    """The largest predicted peak of a run's task among ``runs`` (:func:`memory.task_MB`: engine, host's
+    finalization, task, in MB), with the run, its disks and threads and whether it makes its packing (its packing
+    file is not there yet); None for no runs."""
+    model, script_sha256 = memory.load(), engine.script_hash()
+    worst = None
+    for r in runs:
+        n = len(campaign.diameters_for(r.params))
+        makes = not campaign.packing_path(folder, r, scene.preparation_key(r.params, script_sha256)).is_file()
+        peak = memory.task_MB(model, r.params, n, makes)
+        if worst is None or peak["task_MB"] > worst["task_MB"]:
+            threads = int(r.params["engine"]["threads"])
+            worst = {**peak, "run_id": r.run_id, "n_particles": n, "threads": threads, "makes_packing": makes}
+    return worst
+
+
+def memory_phrase(peak: dict) -> str:
+    """How the dry run and a submission name a run's predicted peak (:func:`task_memory`)."""
+    making = "making its packing" if peak["makes_packing"] else "its packing made"
+    return (
+        f"the largest run's predicted peak, {peak['task_MB']:.0f} MB ({peak['run_id']}: {peak['n_particles']} disks, "
+        f"{peak['threads']} thread{'s' if peak['threads'] > 1 else ''}, {making}; engine {peak['engine_MB']:.0f} MB, "
+        f"host finalizing {peak['host_MB']:.0f} MB)"
+    )
 
 
 #: The backends by name (``execution.backend``, ``--backend``).
@@ -348,6 +389,8 @@ class Preview:
     #: measured (``compaction_model.outside``).
     compaction_model: dict = field(default_factory=dict)
     compaction_beyond: list[str] = field(default_factory=list)
+    #: The largest predicted memory peak of a run to start (:func:`task_memory`; None for none).
+    memory: dict | None = None
     #: The backend's text blocks (:meth:`Backend.preview`).
     backend_text: list[str] = field(default_factory=list)
 
@@ -429,5 +472,6 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
         machine=machine,
         compaction_model=model,
         compaction_beyond=compaction_model.describe_outside(model, beyond),
+        memory=task_memory(folder, current.to_start),
         backend_text=backend.preview(folder, current),
     )

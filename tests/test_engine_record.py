@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from granscalp import store
+from granscalp import memory, store
 
 from .conftest import REST, SHORT, shared, sweep_summary
 
@@ -80,6 +80,19 @@ def test_peak_memory_of_the_engine_is_recorded_and_plausible(thread_sweep):
         arrays = snap["contacts"].memory_usage(index=False).sum() + snap["bodies"].memory_usage(index=False).sum()
         assert arrays < 1e6  # 0.07 MB measured: the scene does not make the peak
         assert 100e6 < info["peak_rss_bytes"] < 800e6, info["peak_rss_bytes"]
+
+
+def test_the_memory_model_predicts_the_engines_peak(thread_sweep):
+    """Each engine's recorded peak (1 and 2 threads, one making the packing, one reusing it) within 15 % of
+    ``granscalp.memory``'s prediction, fitted to 1,000-70,000-disk runs (at 100 disks its intercept, YADE's
+    interpreter and modules, is nearly all of it)."""
+    model = memory.load()
+    for threads, run_dir in thread_sweep.items():
+        info = _info(run_dir)
+        predicted = memory.engine_MB(model, 100, threads, info["packing"] == "made")
+        measured = info["peak_rss_bytes"] / 1e6
+        print(f"{threads} thread(s), packing {info['packing']}: measured {measured:.0f} MB, predicted {predicted:.0f}")
+        assert measured == pytest.approx(predicted, rel=0.15)
 
 
 def test_each_stage_records_what_it_exported(thread_sweep):

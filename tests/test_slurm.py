@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -64,7 +65,20 @@ def test_dry_run_prints_the_script_and_the_submit_command(cluster, tmp_path):
     result = granscalp(cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", "--dry-run", *ZIP)
     assert result.returncode == 0, result.stderr
     assert "#SBATCH --array=0-2%50" in result.stdout
-    assert "#SBATCH --mem=2G" in result.stdout
+    # slurm.mem auto: 1.5x the largest run's predicted peak (granscalp.memory), rounded up to 256 MB, in the script.
+    said = re.search(r"--mem=(\d+)M, 1.5 x the largest run's predicted peak, (\d+) MB", result.stdout)
+    assert said, result.stdout
+    request, peak = map(int, said.groups())
+    assert request % 256 == 0
+    assert 1.5 * (peak - 0.5) <= request < 1.5 * (peak + 0.5) + 256  # the peak is printed rounded
+    assert f"#SBATCH --mem={request}M" in result.stdout
+    assert 250 < peak < 600  # 200-300 disks: the engine's interpreter and modules make most of it (232 MB measured)
+    configured = granscalp(
+        cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", "--dry-run", *ZIP,
+        "--set", "slurm.mem=2G",
+    )  # fmt: skip
+    assert "#SBATCH --mem=2G" in configured.stdout
+    assert "slurm.mem = 2G (as configured)" in configured.stdout
     assert "sbatch --parsable --job-name=faults" in result.stdout
     assert "run-one" in result.stdout
     assert not out.exists()
