@@ -38,6 +38,7 @@ from . import (
     config,
     engine,
     estimate,
+    grading,
     launcher,
     memory,
     plan,
@@ -152,7 +153,8 @@ class SlurmBackend:
     Parameters
     ----------
     resources
-        The array's resources (``slurm.resources_of``: partition, time, mem, cpus_per_task, ...).
+        The array's resources (``slurm.resources_of``: partition, time, mem, cpus_per_task, ...); ``mem`` may be
+        ``"auto"``, resolved per submission by :meth:`resources_for`.
     job_name
         The array's job name.
     """
@@ -167,12 +169,17 @@ class SlurmBackend:
         return cls(slurm.resources_of(cfg.slurm), cfg.slurm.job_name or cfg.campaign.name)
 
     def resources_for(self, folder: Path, current: Plan) -> tuple[dict, str]:
-        """The array's resources for the plan's runs to start, and a line saying how its memory was set:
-        ``slurm.mem: auto`` becomes :func:`memory.slurm_request` of the largest run's predicted peak
-        (:func:`task_memory`)."""
-        if self.resources["mem"] != "auto":
-            return self.resources, f"slurm.mem = {self.resources['mem']} (as configured)"
+        """The array's resources for the plan's runs to start (at least one), and a line saying how its memory was
+        set: ``slurm.mem: auto`` becomes :func:`memory.slurm_request` of the largest run's predicted peak
+        (:func:`task_memory`); a configured value is kept, and the line says when it is below that peak."""
         worst = task_memory(folder, current.to_start)
+        if worst is None:
+            raise ValueError("slurm: no runs to start, so no resources to size")
+        configured = self.resources["mem"]
+        if configured != "auto":
+            below = memory.request_MB(configured) < worst["task_MB"]
+            warning = f"; below {memory_phrase(worst)}: the tasks may be killed" if below else ""
+            return self.resources, f"slurm.mem = {configured} (as configured{warning})"
         request = memory.slurm_request(worst["task_MB"])
         return {**self.resources, "mem": request}, (
             f"slurm.mem = auto: --mem={request}, {memory.MARGIN:g} x {memory_phrase(worst)}"
@@ -215,7 +222,7 @@ def task_memory(folder: Path, runs: list[RunSpec]) -> dict | None:
     model, script_sha256 = memory.load(), engine.script_hash()
     worst = None
     for r in runs:
-        n = len(campaign.diameters_for(r.params))
+        n = grading.disk_count(r.params["sample"])
         makes = not campaign.packing_path(folder, r, scene.preparation_key(r.params, script_sha256)).is_file()
         peak = memory.task_MB(model, r.params, n, makes)
         if worst is None or peak["task_MB"] > worst["task_MB"]:

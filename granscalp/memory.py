@@ -1,7 +1,7 @@
 """What a run holds in memory at its peak, from measured runs, and the Slurm memory request that covers it.
 
 A Slurm task is one run (``granscalp run-one``): the host process starts the engine, waits for it, then reads the
-run's snapshots, reduces them and writes ``result.h5``.  The task's peak is the larger of
+run's snapshots, reduces them and writes ``result.h5``.  Its peak is the larger of
 
 - the host waiting (its own base: the host fit's intercept) plus the engine's peak, and
 - the host finalizing, linear in the contacts of the run's snapshots.
@@ -13,7 +13,11 @@ run that makes its packing (placement and compaction)::
 
 Both are least-squares fits to measured runs (``memory.json``: ``peak_rss_bytes`` of the runs' ``engine.json`` and
 the host's finalization probe of ``benchmarks.scaling``, BENCHMARKS.md "Memory and files").  A term is fitted only
-when the points vary in it.  The request is the task's predicted peak times ``MARGIN``, in MB rounded up.
+when the points vary in its factor (threads, making the packing).  The request is the task's predicted peak times
+``MARGIN``, rounded up to ``ROUND_MIB``.
+
+Units: MB are 10^6 bytes (as ``peak_rss_bytes / 1e6``); the coefficients are MB, MB a disk and MB a contact.  Slurm's
+``--mem=...M`` counts MiB (2^20 bytes), so the request is converted.
 """
 
 from __future__ import annotations
@@ -24,11 +28,17 @@ from importlib import resources
 
 import numpy as np
 
-#: The engine fit's regressors beyond its intercept, as functions of (disks, threads, makes its packing).
+#: The engine fit's regressors beyond its intercept, as functions of (disks, threads, makes its packing), and the
+#: factor each multiplies N by: a term is fitted only when the points vary in its factor.
 ENGINE_TERMS = {
     "per_disk": lambda n, threads, makes: float(n),
     "per_disk_thread": lambda n, threads, makes: float(n * (threads - 1)),
     "per_disk_making": lambda n, threads, makes: float(n * makes),
+}
+FACTORS = {
+    "per_disk": lambda n, threads, makes: float(n),
+    "per_disk_thread": lambda n, threads, makes: float(threads - 1),
+    "per_disk_making": lambda n, threads, makes: float(makes),
 }
 #: Contacts a disk in a snapshot, at most: a frictionless jammed 2D packing has z = 4 (two contacts a disk); a
 #: frictional one fewer.  Measured 1.0-1.8 in the scaling benchmark's snapshots (walls' contacts included).
@@ -36,8 +46,9 @@ CONTACTS_PER_DISK = 2.0
 #: The request over the predicted peak: the fits' largest residual is a few %; the rest is room for what was not
 #: measured (other gradings, builds, allocators).
 MARGIN = 1.5
-#: The request is rounded up to a multiple of this (MB).
-ROUND_MB = 256
+#: The request is rounded up to a multiple of this (MiB, Slurm's M).
+ROUND_MIB = 256
+MIB = 2**20
 
 
 def load() -> dict:
@@ -47,6 +58,8 @@ def load() -> dict:
 
 
 def _lstsq(x: np.ndarray, y: np.ndarray, names: list[str], what: str) -> dict:
+    """Least squares of ``y`` (MB) on the columns of ``x``, named ``names``: the coefficients and the largest
+    relative residual; ValueError if the points cannot fit them (too few, or not independent)."""
     if len(y) <= x.shape[1]:
         raise ValueError(f"memory fit of the {what}: expected more points than its {x.shape[1]} terms, got {len(y)}")
     coef, _, rank, _ = np.linalg.lstsq(x, y, rcond=None)
@@ -57,17 +70,25 @@ def _lstsq(x: np.ndarray, y: np.ndarray, names: list[str], what: str) -> dict:
 
 
 def fit_engine(points: list[dict]) -> dict:
-    """Least squares of the engine's peak (MB) on the terms the points vary in (:data:`ENGINE_TERMS`)."""
+    """Least squares of the engine's peak (MB) on the terms whose factor the points vary in (:data:`FACTORS`).
+
+    ``points``: dicts with ``n_particles``, ``threads``, ``makes_packing`` and ``peak_MB``.  Returns the
+    coefficients (``base`` MB, then MB a disk per term) and the largest relative residual.
+    """
     args = [(p["n_particles"], p["threads"], p["makes_packing"]) for p in points]
-    terms = [t for t, f in ENGINE_TERMS.items() if len({f(*a) for a in args}) >= 2]
-    x = np.array([[1.0] + [ENGINE_TERMS[t](*a) for t in terms] for a in args])
-    return _lstsq(x, np.array([p["peak_MB"] for p in points]), ["base", *terms], "engine")
+    terms = [t for t, f in FACTORS.items() if len({f(*a) for a in args}) >= 2]
+    x = np.array([[1.0] + [ENGINE_TERMS[t](*a) for t in terms] for a in args]).reshape(len(args), len(terms) + 1)
+    return _lstsq(x, np.array([p["peak_MB"] for p in points], dtype=float), ["base", *terms], "engine")
 
 
 def fit_host(points: list[dict]) -> dict:
-    """Least squares of the host's finalization peak (MB) on the contacts of the snapshots it reads."""
-    x = np.array([[1.0, float(p["contacts"])] for p in points])
-    return _lstsq(x, np.array([p["peak_MB"] for p in points]), ["base", "per_contact"], "host")
+    """Least squares of the host's finalization peak (MB) on the contacts of the snapshots it reads.
+
+    ``points``: dicts with ``contacts`` and ``peak_MB``.  Returns the coefficients (``base`` MB, ``per_contact``
+    MB a contact) and the largest relative residual.
+    """
+    x = np.array([[1.0, float(p["contacts"])] for p in points]).reshape(len(points), 2)
+    return _lstsq(x, np.array([p["peak_MB"] for p in points], dtype=float), ["base", "per_contact"], "host")
 
 
 def engine_MB(model: dict, n_particles: int, threads: int, makes_packing: bool) -> float:
@@ -101,6 +122,16 @@ def task_MB(model: dict, params: dict, n_particles: int, makes_packing: bool) ->
 
 
 def slurm_request(peak_MB: float) -> str:
-    """The ``--mem`` of a task whose predicted peak is ``peak_MB``: times :data:`MARGIN`, rounded up (e.g.
-    '1536M')."""
-    return f"{ROUND_MB * math.ceil(MARGIN * peak_MB / ROUND_MB)}M"
+    """The ``--mem`` of a task whose predicted peak is ``peak_MB`` (MB, 10^6 bytes): times :data:`MARGIN`, in MiB
+    rounded up to :data:`ROUND_MIB` (e.g. '1536M')."""
+    mib = MARGIN * peak_MB * 1e6 / MIB
+    return f"{ROUND_MIB * math.ceil(mib / ROUND_MIB)}M"
+
+
+def request_MB(request: str) -> float:
+    """A ``--mem`` value (a number with an optional K, M, G or T suffix, Slurm's binary units; M without one) in
+    MB (10^6 bytes)."""
+    units = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+    suffix = request[-1].upper()
+    number = float(request[:-1]) if suffix in units else float(request)
+    return number * units.get(suffix, 2**20) / 1e6

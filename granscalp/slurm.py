@@ -59,6 +59,8 @@ def script(out: Path, tasks_file: Path, n_tasks: int, resources: dict, python: s
     """
     python = python or sys.executable
     resources = {**config.defaults(config.Slurm), **resources}
+    if resources["mem"] == "auto":  # sized from the runs by execute.SlurmBackend.resources_for, never written as is
+        raise ValueError("slurm.script: mem 'auto' must be resolved to a size first (SlurmBackend.resources_for)")
     lines = ["#!/bin/bash", f"#SBATCH --array=0-{n_tasks - 1}%{resources['max_concurrent']}"]
     for key in ("partition", "time", "mem", "cpus_per_task"):
         value = resources.get(key)

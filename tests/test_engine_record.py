@@ -84,8 +84,10 @@ def test_peak_memory_of_the_engine_is_recorded_and_plausible(thread_sweep):
 
 def test_the_memory_model_predicts_the_engines_peak(thread_sweep):
     """Each engine's recorded peak (1 and 2 threads, one making the packing, one reusing it) within 15 % of
-    ``granscalp.memory``'s prediction, fitted to 1,000-70,000-disk runs (at 100 disks its intercept, YADE's
-    interpreter and modules, is nearly all of it)."""
+    ``granscalp.memory``'s prediction, fitted to 1,000-70,000-disk runs.  At 100 disks the per-disk terms add
+    under 1 MB, so this checks the fit's intercept (YADE's interpreter and modules, 233 MB measured against 250)
+    against a real engine; the per-disk, thread and packing terms are checked by the fit's own points
+    (``tests/test_memory.py``)."""
     model = memory.load()
     for threads, run_dir in thread_sweep.items():
         info = _info(run_dir)

@@ -4,6 +4,7 @@ same plan.  A recording backend stands in for an executing one; nothing here run
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -104,6 +105,15 @@ def test_the_local_and_slurm_backends_execute_the_plan_a_fake_backend_sees(tmp_p
     (tasks,) = (out / slurm.SLURM_DIR).glob("tasks-*.txt")
     assert tasks.read_text().split() == [run_id for run_id, _ in fake.plans[0]]
     assert outcome.message.startswith("slurm: submitted job array 42 (2 tasks")
+    # slurm.mem auto is sized in the script itself, as the dry run says (granscalp.memory), never written as 'auto'.
+    (script,) = (out / slurm.SLURM_DIR).glob("array-*.sh")
+    mem = re.search(r"^#SBATCH --mem=(\d+)M$", script.read_text(), re.MULTILINE)
+    assert mem, script.read_text()
+    assert f"--mem={mem.group(1)}M, 1.5 x the largest run's predicted peak" in outcome.message
+    dry = execute.preview(cfg, tmp_path / "fresh", execute.make_backend("slurm", cfg))
+    assert f"#SBATCH --mem={mem.group(1)}M" in "".join(dry.backend_text)
+    with pytest.raises(ValueError, match="mem 'auto' must be resolved"):
+        slurm.script(out, out / "tasks.txt", 1, slurm.resources_of(cfg.slurm))
     assert outcome.table is None
     assert outcome.exit_code == 0
     assert not (out / "summary.csv").exists()

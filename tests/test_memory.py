@@ -3,8 +3,11 @@ ship, (a real engine's peak against the model: ``tests/test_engine_record.py``).
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
+from benchmarks import memory_points
 from granscalp import memory
 
 
@@ -29,26 +32,73 @@ def test_a_known_linear_law_is_recovered_and_a_term_not_varied_is_not_fitted():
         memory.fit_engine(_points(law, together))
 
 
-def test_the_shipped_fits_reproduce_the_measured_runs():
+def test_a_fit_fits_only_the_factors_its_points_vary_in_and_refuses_too_few_points():
+    def law(n, threads, makes):
+        return 240.0 + n * (0.012 + 0.001 * makes)
+
+    two_threads = memory.fit_engine(
+        _points(law, [(1000, 2, False), (10000, 2, True), (30000, 2, False), (70000, 2, True)])
+    )
+    assert two_threads["coefficients"] == pytest.approx({"base": 240.0, "per_disk": 0.012, "per_disk_making": 0.001})
+    with pytest.raises(ValueError, match="more points than"):
+        memory.fit_engine([])
+    with pytest.raises(ValueError, match="more points than"):
+        memory.fit_host([{"contacts": 1e5, "peak_MB": 120.0}])
+
+
+def test_the_shipped_fits_reproduce_the_measured_runs_and_the_request_covers_them():
     """Every measured engine peak within 6 % of its fit (5.3 % shipped: the spread of one size's rows), every host
-    finalization within 3 %; and the request covers every measured task with room."""
+    finalization within 3 %; the request for a measured task (engine with the host's base, or finalization) is
+    above it."""
     model = memory.load()
+    base = model["host_fit"]["coefficients"]["base"]
     for p in model["engine"]:
         predicted = memory.engine_MB(model, p["n_particles"], p["threads"], p["makes_packing"])
         assert predicted == pytest.approx(p["peak_MB"], rel=0.06), p
+        assert memory.request_MB(memory.slurm_request(base + predicted)) > base + p["peak_MB"], p
     for p in model["host"]:
-        assert memory.host_MB(model, p["contacts"]) == pytest.approx(p["peak_MB"], rel=0.03), p
-    base = model["host_fit"]["coefficients"]["base"]
-    for p in model["engine"]:
-        request_MB = int(memory.slurm_request(base + p["peak_MB"]).rstrip("M"))
-        assert request_MB >= memory.MARGIN * (base + p["peak_MB"])
+        predicted = memory.host_MB(model, p["contacts"])
+        assert predicted == pytest.approx(p["peak_MB"], rel=0.03), p
+        assert memory.request_MB(memory.slurm_request(predicted)) > p["peak_MB"], p
 
 
-def test_the_snapshots_and_the_task_peak_follow_the_run():
-    model = memory.load()
+def test_the_task_peak_is_the_engine_with_the_host_base_or_the_finalization_whichever_is_larger():
+    model = {
+        "engine_fit": {"coefficients": {"base": 250.0, "per_disk": 0.01, "per_disk_thread": 0.002}},
+        "host_fit": {"coefficients": {"base": 100.0, "per_contact": 2e-4}},
+    }
     params = {"loading": {"axial_strain": 0.3, "export_interval": 0.01}, "engine": {"threads": 2}}
     assert memory.snapshots(params) == 32  # 30 exports, the compacted snapshot and the last
-    peak = memory.task_MB(model, params, 70000, True)
-    assert peak["task_MB"] == max(model["host_fit"]["coefficients"]["base"] + peak["engine_MB"], peak["host_MB"])
-    assert peak["engine_MB"] > memory.task_MB(model, {**params, "engine": {"threads": 1}}, 70000, True)["engine_MB"]
-    assert memory.slurm_request(1000.0) == "1536M"
+    # 10,000 disks: engine 250 + 10,000 x 0.012 = 370, with the host's base 470; finalization 100 + 2e-4 x 640,000.
+    assert memory.task_MB(model, params, 10000, True) == pytest.approx(
+        {"engine_MB": 370.0, "host_MB": 228.0, "task_MB": 470.0}
+    )
+    # 100,000 disks, one thread: engine 1,250 (1,350 with the base); finalization 100 + 2e-4 x 6.4e6 = 1,380.
+    one = {**params, "engine": {"threads": 1}}
+    assert memory.task_MB(model, one, 100000, False)["task_MB"] == pytest.approx(1380.0)
+    assert memory.slurm_request(1000.0) == "1536M"  # 1.5e9 bytes = 1,430.5 MiB, up to 6 x 256
+    assert memory.request_MB("1536M") == pytest.approx(1536 * 2**20 / 1e6)
+    assert memory.request_MB("2G") == pytest.approx(2 * 2**30 / 1e6)
+    assert memory.request_MB("2048") == memory.request_MB("2048M")
+
+
+def test_new_points_replace_only_those_of_their_label_and_the_file_reads_back(tmp_path):
+    """``benchmarks.memory_points``: a label's engine points replaced, other labels' kept (also one that starts
+    with the same words), its host points kept when no host table is given; the file it writes is memory.json's."""
+    shipped = json.loads(memory_points.MEMORY_FILE.read_text())
+    data = {
+        **shipped,
+        "engine": [{**p, "label": "old"} for p in shipped["engine"]]
+        + [{**shipped["engine"][0], "label": "old 2", "peak_MB": 999}],
+        "host": [{**p, "label": "old"} for p in shipped["host"]],
+    }
+    new = [{**shipped["engine"][0], "label": "old", "peak_MB": 300}]
+    merged = memory_points.merge(data, new, None, "old")
+    assert [p["peak_MB"] for p in merged["engine"]] == [999, 300]
+    assert merged["host"] == data["host"]
+    merged = memory_points.merge(data, new, [], "old 2")
+    assert len(merged["engine"]) == len(shipped["engine"]) + 1
+    assert merged["host"] == data["host"]  # 'old 2' had no host points: none replaced
+    path = tmp_path / "memory.json"
+    path.write_text(memory_points.dumps(shipped))
+    assert json.loads(path.read_text()) == shipped

@@ -66,19 +66,26 @@ def test_dry_run_prints_the_script_and_the_submit_command(cluster, tmp_path):
     assert result.returncode == 0, result.stderr
     assert "#SBATCH --array=0-2%50" in result.stdout
     # slurm.mem auto: 1.5x the largest run's predicted peak (granscalp.memory), rounded up to 256 MB, in the script.
-    said = re.search(r"--mem=(\d+)M, 1.5 x the largest run's predicted peak, (\d+) MB", result.stdout)
+    said = re.search(r"--mem=(\d+)M, 1\.5 x the largest run's predicted peak, (\d+) MB", result.stdout)
     assert said, result.stdout
     request, peak = map(int, said.groups())
-    assert request % 256 == 0
-    assert 1.5 * (peak - 0.5) <= request < 1.5 * (peak + 0.5) + 256  # the peak is printed rounded
+    assert request % 256 == 0  # MiB: 1.5 x the peak (MB, 1e6 bytes), rounded up; the peak is printed rounded
+    assert 1.5 * (peak - 0.5) * 1e6 / 2**20 <= request < 1.5 * (peak + 0.5) * 1e6 / 2**20 + 256
     assert f"#SBATCH --mem={request}M" in result.stdout
     assert 250 < peak < 600  # 200-300 disks: the engine's interpreter and modules make most of it (232 MB measured)
     configured = granscalp(
         cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", "--dry-run", *ZIP,
         "--set", "slurm.mem=2G",
     )  # fmt: skip
+    assert configured.returncode == 0, configured.stderr
     assert "#SBATCH --mem=2G" in configured.stdout
     assert "slurm.mem = 2G (as configured)" in configured.stdout
+    small = granscalp(
+        cluster, "sweep", str(FAULTS), "--out", str(out), "--backend", "slurm", "--dry-run", *ZIP,
+        "--set", "slurm.mem=128M",
+    )  # fmt: skip
+    assert "#SBATCH --mem=128M" in small.stdout
+    assert "slurm.mem = 128M (as configured; below the largest run's predicted peak" in small.stdout
     assert "sbatch --parsable --job-name=faults" in result.stdout
     assert "run-one" in result.stdout
     assert not out.exists()

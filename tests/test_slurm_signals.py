@@ -39,7 +39,8 @@ def job_script(out: Path, base_campaign: Path, *overrides: str) -> tuple[Path, s
     cfg = config.load(TINY, [a for a in BASE if a != "--set"] + list(overrides))
     runs = sweeps.expand(cfg)
     campaign.write_resolved(out, cfg, runs, engine.find_build(cfg.engine.build))
-    script, _ = slurm.write_submission(out, [runs[0].run_id], slurm.resources_of(cfg.slurm), cfg.campaign.name)
+    resources = {**slurm.resources_of(cfg.slurm), "mem": "1G"}  # a size, as SlurmBackend.resources_for makes auto
+    script, _ = slurm.write_submission(out, [runs[0].run_id], resources, cfg.campaign.name)
     return script, runs[0].run_id
 
 
