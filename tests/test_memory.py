@@ -47,18 +47,20 @@ def test_a_fit_fits_only_the_factors_its_points_vary_in_and_refuses_too_few_poin
 
 
 def test_the_shipped_fits_reproduce_the_measured_runs_and_the_request_covers_them():
-    """Every measured engine peak within 6 % of its fit (5.3 % shipped: the spread of one size's rows), every host
-    finalization within 3 %; the request for a measured task (engine with the host's base, or finalization) is
-    above it."""
+    """Every measured engine peak within 10 % of its fit, every host finalization within 5 %; the request for a
+    measured task (engine with the host's base, or finalization) is above it.  The bounds are the measurements'
+    own spread: the same 1,000-disk scene peaked at 266 MB on 2026-12-16 and 240 MB on 2026-12-22 (8.9 % about the
+    fit shipped), and the host's 10,000-disk finalization at 196-197 MB both days with 13 % more contacts the
+    second (4.9 %)."""
     model = memory.load()
     base = model["host_fit"]["coefficients"]["base"]
     for p in model["engine"]:
         predicted = memory.engine_MB(model, p["n_particles"], p["threads"], p["makes_packing"])
-        assert predicted == pytest.approx(p["peak_MB"], rel=0.06), p
+        assert predicted == pytest.approx(p["peak_MB"], rel=0.10), p
         assert memory.request_MB(memory.slurm_request(base + predicted)) > base + p["peak_MB"], p
     for p in model["host"]:
         predicted = memory.host_MB(model, p["contacts"])
-        assert predicted == pytest.approx(p["peak_MB"], rel=0.03), p
+        assert predicted == pytest.approx(p["peak_MB"], rel=0.05), p
         assert memory.request_MB(memory.slurm_request(predicted)) > p["peak_MB"], p
 
 
