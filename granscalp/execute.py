@@ -215,6 +215,12 @@ class SlurmBackend:
         return [f"\n# memory: {how}\n# job script\n" + text, "# submit command\n" + " ".join(command)]
 
 
+def packing_file(folder: Path, run: RunSpec, script_sha256: str) -> Path:
+    """Where ``run``'s packing is kept (``campaign.packing_path``), its key from the engine's hash computed once by
+    the caller (``engine.script_hash``)."""
+    return campaign.packing_path(folder, run, scene.preparation_key(run.params, script_sha256))
+
+
 def task_memory(folder: Path, runs: list[RunSpec]) -> dict | None:
     """The largest predicted peak of a run's task among ``runs`` (:func:`memory.task_MB`: engine, host's
     finalization, task, in MB), with the run, its disks and threads and whether it makes its packing (its packing
@@ -223,7 +229,7 @@ def task_memory(folder: Path, runs: list[RunSpec]) -> dict | None:
     worst = None
     for r in runs:
         n = grading.disk_count(r.params["sample"])
-        makes = not campaign.packing_path(folder, r, scene.preparation_key(r.params, script_sha256)).is_file()
+        makes = not packing_file(folder, r, script_sha256).is_file()
         peak = memory.task_MB(model, r.params, n, makes)
         if worst is None or peak["task_MB"] > worst["task_MB"]:
             threads = int(r.params["engine"]["threads"])
@@ -452,7 +458,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             "compaction_steps": None,
             "compaction_core_h": 0.0,
         }
-        packing = campaign.packing_path(folder, r, scene.preparation_key(r.params, script_sha256))
+        packing = packing_file(folder, r, script_sha256)
         if row["action"] == "run" and packing not in packings and not packing.is_file():
             packings.add(packing)
             fact = estimate.compaction_facts(r.params, diameters)

@@ -28,17 +28,11 @@ from importlib import resources
 
 import numpy as np
 
-#: The engine fit's regressors beyond its intercept, as functions of (disks, threads, makes its packing), and the
-#: factor each multiplies N by: a term is fitted only when the points vary in its factor.
-ENGINE_TERMS = {
-    "per_disk": lambda n, threads, makes: float(n),
-    "per_disk_thread": lambda n, threads, makes: float(n * (threads - 1)),
-    "per_disk_making": lambda n, threads, makes: float(n * makes),
-}
+#: What multiplies N in the engine fit's terms beyond ``per_disk``, as functions of (threads, makes its packing): a
+#: term is fitted only when the points vary in its factor (``per_disk`` when they vary in N).
 FACTORS = {
-    "per_disk": lambda n, threads, makes: float(n),
-    "per_disk_thread": lambda n, threads, makes: float(threads - 1),
-    "per_disk_making": lambda n, threads, makes: float(makes),
+    "per_disk_thread": lambda threads, makes: float(threads - 1),
+    "per_disk_making": lambda threads, makes: float(makes),
 }
 #: Contacts a disk in a snapshot, at most: a frictionless jammed 2D packing has z = 4 (two contacts a disk); a
 #: frictional one fewer.  Measured 1.0-1.8 in the scaling benchmark's snapshots (walls' contacts included).
@@ -69,6 +63,12 @@ def _lstsq(x: np.ndarray, y: np.ndarray, names: list[str], what: str) -> dict:
     return {"coefficients": dict(zip(names, map(float, coef))), "max_relative_residual": float(abs(relative).max())}
 
 
+def _engine_row(terms: list[str], n_particles: int, threads: int, makes_packing: bool) -> list[float]:
+    """The engine fit's regressors of one run: 1, then N times each term's factor (1 for ``per_disk``)."""
+    factors = [1.0 if t == "per_disk" else FACTORS[t](threads, makes_packing) for t in terms]
+    return [1.0] + [float(n_particles) * f for f in factors]
+
+
 def fit_engine(points: list[dict]) -> dict:
     """Least squares of the engine's peak (MB) on the terms whose factor the points vary in (:data:`FACTORS`).
 
@@ -76,8 +76,9 @@ def fit_engine(points: list[dict]) -> dict:
     coefficients (``base`` MB, then MB a disk per term) and the largest relative residual.
     """
     args = [(p["n_particles"], p["threads"], p["makes_packing"]) for p in points]
-    terms = [t for t, f in FACTORS.items() if len({f(*a) for a in args}) >= 2]
-    x = np.array([[1.0] + [ENGINE_TERMS[t](*a) for t in terms] for a in args]).reshape(len(args), len(terms) + 1)
+    terms = ["per_disk"] if len({a[0] for a in args}) >= 2 else []
+    terms += [t for t, f in FACTORS.items() if len({f(*a[1:]) for a in args}) >= 2]
+    x = np.array([_engine_row(terms, *a) for a in args]).reshape(len(args), len(terms) + 1)
     return _lstsq(x, np.array([p["peak_MB"] for p in points], dtype=float), ["base", *terms], "engine")
 
 
@@ -94,9 +95,8 @@ def fit_host(points: list[dict]) -> dict:
 def engine_MB(model: dict, n_particles: int, threads: int, makes_packing: bool) -> float:
     """The engine's predicted peak resident memory (MB)."""
     coef = model["engine_fit"]["coefficients"]
-    return coef["base"] + sum(
-        c * ENGINE_TERMS[t](n_particles, threads, makes_packing) for t, c in coef.items() if t != "base"
-    )
+    terms = [t for t in coef if t != "base"]
+    return sum(c * v for c, v in zip(coef.values(), _engine_row(terms, n_particles, threads, makes_packing)))
 
 
 def snapshots(params: dict) -> int:
