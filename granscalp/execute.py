@@ -45,7 +45,6 @@ from . import (
     points,
     progress,
     scatter,
-    scene,
     slurm,
     state,
     summary,
@@ -215,21 +214,15 @@ class SlurmBackend:
         return [f"\n# memory: {how}\n# job script\n" + text, "# submit command\n" + " ".join(command)]
 
 
-def packing_file(folder: Path, run: RunSpec, script_sha256: str) -> Path:
-    """Where ``run``'s packing is kept (``campaign.packing_path``), its key from the engine's hash computed once by
-    the caller (``engine.script_hash``)."""
-    return campaign.packing_path(folder, run, scene.preparation_key(run.params, script_sha256))
-
-
 def task_memory(folder: Path, runs: list[RunSpec]) -> dict | None:
     """The largest predicted peak of a run's task among ``runs`` (:func:`memory.task_MB`: engine, host's
     finalization, task, in MB), with the run, its disks and threads and whether it makes its packing (its packing
     file is not there yet); None for no runs."""
-    model, script_sha256 = memory.load(), engine.script_hash()
+    model = memory.load()
     worst = None
     for r in runs:
         n = grading.disk_count(r.params["sample"])
-        makes = not packing_file(folder, r, script_sha256).is_file()
+        makes = not campaign.packing_path(folder, r).is_file()
         peak = memory.task_MB(model, r.params, n, makes)
         if worst is None or peak["task_MB"] > worst["task_MB"]:
             threads = int(r.params["engine"]["threads"])
@@ -441,7 +434,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
     current = plan.make(cfg, folder, retry_failed, plan.seed_counts(cfg, folder))
     calibration = estimate.load_calibration()
     machine = estimate.machine_check(calibration)
-    model, script_sha256 = compaction_model.load(), engine.script_hash()  # the hash: once, not per run
+    model = compaction_model.load()
     rows, disks, packings, beyond = [], {}, set(), []
     for r in current.runs:
         row = {"run_id": r.run_id, **r.swept, "seed": r.params["sample"]["seed"], "action": current.action(r.run_id)}
@@ -458,7 +451,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             "compaction_steps": None,
             "compaction_core_h": 0.0,
         }
-        packing = packing_file(folder, r, script_sha256)
+        packing = campaign.packing_path(folder, r)
         if row["action"] == "run" and packing not in packings and not packing.is_file():
             packings.add(packing)
             fact = estimate.compaction_facts(r.params, diameters)
