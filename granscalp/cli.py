@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import math
 import os
 import signal
@@ -523,12 +524,16 @@ def accuracy_cmd(config_path, overrides, out, jobs, reduce_only) -> None:
 @click.option("--out", type=click.Path(file_okay=False), default="runs/calibration", show_default=True)
 @handle_errors
 def calibrate_cmd(sizes, size_span, out) -> None:
-    """Time short shears at a few sizes; the dry run's core-hour estimates then use this machine's rates."""
+    """Time short shears at a few sizes, and the machine probes (~20 s); the dry run's core-hour estimates then use
+    this machine's rates."""
     from . import estimate
 
     points = estimate.calibrate(sorted(set(sizes or (1000, 4000))), size_span, Path(out))
     path = estimate.write_calibration(points)
     _emit(pd.DataFrame(points), "table")
+    recorded = json.loads(path.read_text())
+    probes = (f"{recorded[key]:.3g} at {estimate.probe_disks(key):,} disks" for key in estimate.PROBES)
+    click.echo("probes (particle-steps per CPU second): " + ", ".join(probes))
     click.echo(f"calibration: {path}")
 
 

@@ -58,8 +58,10 @@ SCRIPT_FILES = (
     "contract.py",
     "checkpoint.py",
     "kinematics.py",
-    "probe.py",
 )
+#: Scripts run inside YADE that are no run's (shipped, neither copied into run folders nor hashed, so that a change
+#: to them leaves every packing's key as it was): the machine probe of ``estimate.probe``.
+TOOL_FILES = ("probe.py",)
 
 
 def script_path() -> Path:

@@ -55,6 +55,12 @@ def load_calibration() -> dict:
 #: medians of three ranged 1.85-2.38e6 (quiet and with both cores busy), 0.78-1.0 of each other.
 PROBE_TOLERANCE = 1.5
 BOOT_ID = Path("/proc/sys/kernel/random/boot_id")
+#: The machine probes (``yade_scripts/probe.py``, one thread), by the key a calibration records each one's rate
+#: under: the lattice's side (side^2 disks) and its timed steps.  900 disks fit a core's cache; 16,384 do not, and
+#: a machine's caches decide where the rate of a large scene falls (README, "What the probe does not see").  On the
+#: VM of 2026-12-22 (1 MB of L2 a core) the lattice ran 0.67x its 900-disk rate at 16,384 disks and 0.66x at
+#: 65,536: past the caches it is flat.
+PROBES = {"probe_particle_steps_per_s": (30, 3000), "probe_large_particle_steps_per_s": (128, 150)}
 
 
 def boot_id() -> str:
@@ -62,73 +68,116 @@ def boot_id() -> str:
     return BOOT_ID.read_text().strip() if BOOT_ID.is_file() else ""
 
 
-def probe(repeats: int = 3) -> float:
-    """This machine's rate on the fixed probe scene (``yade_scripts/probe.py``, one thread), particle-steps/s: the
-    median of ``repeats`` runs in one engine process each."""
+def probe_disks(key: str) -> int:
+    """The disks of the probe whose rate a calibration keeps under ``key`` (:data:`PROBES`)."""
+    return PROBES[key][0] ** 2
+
+
+def probe(repeats: int = 3, key: str = "probe_particle_steps_per_s") -> float:
+    """This machine's rate on the fixed probe scene ``key`` of :data:`PROBES` (``yade_scripts/probe.py``, one
+    thread), particle-steps per CPU second: the median of ``repeats`` runs in one engine process each."""
     from . import engine
 
     script = engine.SCRIPT_DIR / "probe.py"
-    rates = [engine.run_json(script, [])["particle_steps_per_s"] for _ in range(repeats)]
+    side, steps = PROBES[key]
+    rates = [engine.run_json(script, [str(steps), str(side)])["particle_steps_per_s"] for _ in range(repeats)]
     return float(statistics.median(rates))
 
 
+def probes(repeats: int = 3) -> dict[str, float]:
+    """This machine's rate on every probe (:func:`probe`), by its key: ~8 s at 900 disks and ~12 s at 16,384 on
+    the development VM."""
+    return {key: probe(repeats, key) for key in PROBES}
+
+
 def probe_path() -> Path:
-    """Where this boot's probe rate is kept, so that a dry run probes once a boot."""
+    """Where this boot's probe rates are kept, so that a dry run probes once a boot."""
     return Path.home() / ".cache" / "granscalp" / "probe.json"
 
 
-def probe_of_this_boot() -> float:
-    """This machine's probe rate (particle-steps/s), measured once a boot and kept in :func:`probe_path`."""
+def probe_of_this_boot() -> dict[str, float]:
+    """This machine's probe rates (particle-steps/s, by :data:`PROBES` key), measured once a boot and kept in
+    :func:`probe_path` (a kept file that lacks a probe is measured afresh)."""
     from .state import write_atomic
 
     path, boot = probe_path(), boot_id()
     if path.is_file():
         kept = json.loads(path.read_text())
-        if boot and kept.get("boot_id") == boot:
-            return float(kept["probe_particle_steps_per_s"])
-    rate_ = probe()
+        if boot and kept.get("boot_id") == boot and all(key in kept for key in PROBES):
+            return {key: float(kept[key]) for key in PROBES}
+    rates = probes()
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, json.dumps({"boot_id": boot, "probe_particle_steps_per_s": rate_}))
-    return rate_
+    write_atomic(path, json.dumps({"boot_id": boot, **rates}))
+    return rates
 
 
 def machine_check(calibration: dict) -> dict:
     """Whether ``calibration`` was measured on this machine: ``same`` (True, False, or None when it cannot be told),
-    ``ratio`` (this machine's probe rate over the calibration's; the estimate divides by it when the machine is
-    another) and one sentence for the dry run.
+    ``ratio`` (1, unless the machine is another: then this machine's 900-disk probe rate over the calibration's),
+    ``ratios`` (``[disks, ratio]`` of every probe the calibration has, when the machine is another: the estimate
+    divides by them, :func:`speed`; else empty) and one sentence for the dry run.
 
-    A calibration written in this boot is this machine's.  Otherwise the probe (a few seconds, once a boot)
-    is compared with the probe rate the calibration recorded; beyond ``PROBE_TOLERANCE`` it is another machine.
+    A calibration written in this boot is this machine's.  Otherwise the probes (~20 s, once a boot) are compared
+    with the rates the calibration recorded; one beyond ``PROBE_TOLERANCE`` makes it another machine's.
     """
     if calibration.get("boot_id") and calibration["boot_id"] == boot_id():
-        return {"same": True, "ratio": 1.0, "text": "calibration measured on this machine (this boot)"}
-    reference = calibration.get("probe_particle_steps_per_s")
-    if not reference:
+        return {"same": True, "ratio": 1.0, "ratios": [], "text": "calibration measured on this machine (this boot)"}
+    reference = {key: float(calibration[key]) for key in PROBES if calibration.get(key)}
+    if next(iter(PROBES)) not in reference:
         return {
             "same": None,
             "ratio": 1.0,
+            "ratios": [],
             "text": "calibration without a machine probe: cannot tell whether it is this machine's; "
             "`granscalp calibrate` measures this one",
         }
     try:
-        ratio = probe_of_this_boot() / float(reference)
+        here = probe_of_this_boot()
     except EngineError as exc:  # e.g. a login node without YADE: the estimate stands, unverified
-        return {"same": None, "ratio": 1.0, "text": f"cannot probe this machine ({exc}); the estimate is unverified"}
-    if 1.0 / PROBE_TOLERANCE <= ratio <= PROBE_TOLERANCE:
-        # The probe's 900 disks fit a core's cache: it does not see how the rate falls with N, which differs
-        # between machines of one kind (README: 0.89x at 1,000 disks, 0.50x at 4,000, probe 0.81x).
+        return {
+            "same": None,
+            "ratio": 1.0,
+            "ratios": [],
+            "text": f"cannot probe this machine ({exc}); the estimate is unverified",
+        }
+    ratios = [[probe_disks(key), here[key] / reference[key]] for key in reference]
+    said = " and ".join(f"{r:.2f}x ({n:,} disks)" for n, r in ratios)
+    rates = "rates are" if len(ratios) > 1 else "rate is"
+    if all(1.0 / PROBE_TOLERANCE <= r <= PROBE_TOLERANCE for _, r in ratios):
+        missing = [f"{probe_disks(key):,}-disk" for key in PROBES if key not in reference]
+        unseen = (
+            f" (the calibration has no {' or '.join(missing)} probe, so how the rate falls with N is unchecked: "
+            "`granscalp calibrate --n <your sizes>` measures this machine)"
+            if missing
+            else ""
+        )
         return {
             "same": True,
             "ratio": 1.0,
-            "text": f"this machine runs the probe at {ratio:.2f}x the calibration's (900 disks; how the rate "
-            "falls with N it does not see: `granscalp calibrate --n <your sizes>` measures this machine)",
+            "ratios": [],
+            "text": f"this machine's probe {rates} {said} the calibration's{unseen}",
         }
     return {
         "same": False,
-        "ratio": ratio,
-        "text": f"FOREIGN calibration: this machine runs the probe at {ratio:.2f}x the calibration's machine, so "
-        f"the estimate is scaled by 1/{ratio:.2f}; `granscalp calibrate` measures this machine",
+        "ratio": ratios[0][1],
+        "ratios": ratios,
+        "text": f"FOREIGN calibration: this machine's probe {rates} {said} the calibration's machine's, so the "
+        "estimate's rates are multiplied by them (log-log in N between the probes' sizes); `granscalp calibrate` "
+        "measures this machine",
     }
+
+
+def speed(machine: dict, n_particles: int) -> float:
+    """This machine's speed over the calibration's at ``n_particles`` (:func:`machine_check`'s ``ratios``,
+    log-log in N, held beyond the probes' sizes); 1 when the calibration is this machine's or cannot be told.
+
+    Between the probes it is an interpolation, not a measurement: a machine whose rate falls at once past 900
+    disks (the README's case: 0.81x at 900, 0.50x at 4,000) and stays at 0.5x reads ~0.64x at 4,000 this way."""
+    points = sorted(machine.get("ratios") or [])
+    if not points:
+        return 1.0
+    n, r = np.log([p[0] for p in points]), np.log([p[1] for p in points])
+    return float(np.exp(np.interp(math.log(n_particles), n, r)))
 
 
 def timestep(params: dict, diameters: np.ndarray) -> float:
@@ -212,14 +261,14 @@ def measured_point(engine_info: dict, n_particles: int) -> dict:
 
 
 def write_calibration(points: list[dict]) -> Path:
-    """Write a calibration (the measured points, the machine, the date, this boot's id and the machine probe's
-    rate, measured now) atomically; return its path."""
+    """Write a calibration (the measured points, the machine, the date, this boot's id and the machine probes'
+    rates, measured now) atomically; return its path."""
     from .state import write_atomic
 
     path = calibration_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"machine": platform.node(), "measured": time.strftime("%Y-%m-%d %H:%M"), "points": points}
-    data.update(boot_id=boot_id(), probe_particle_steps_per_s=probe())
+    data.update(boot_id=boot_id(), **probes())
     write_atomic(path, json.dumps(data, indent=1))
     return path
 

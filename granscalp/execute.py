@@ -447,7 +447,9 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
         row |= {
             "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
             "shear_steps": estimate.shear_steps(r.params, diameters),
-            "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, machine["ratio"]),
+            "shear_core_h": estimate.shear_core_hours(
+                r.params, diameters, calibration, estimate.speed(machine, len(diameters))
+            ),
             "compaction_steps": None,
             "compaction_core_h": 0.0,
         }
@@ -457,7 +459,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             fact = estimate.compaction_facts(r.params, diameters)
             row["compaction_steps"] = compaction_model.predict(model, fact)
             row["compaction_core_h"] = estimate.compaction_core_hours(
-                len(diameters), row["compaction_steps"], calibration, machine["ratio"]
+                len(diameters), row["compaction_steps"], calibration, estimate.speed(machine, len(diameters))
             )
             beyond += compaction_model.outside(model, fact)
         rows.append(row)

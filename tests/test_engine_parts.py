@@ -337,9 +337,11 @@ def test_the_ids_follow_x_and_keep_every_disk():
     assert (np.diff(centres[order, 0]) >= 0).all()
 
 
-def test_every_engine_file_is_copied_and_hashed():
+def test_every_engine_file_is_a_run_s_copied_and_hashed_or_a_named_tool_s():
+    """Every script in yade_scripts/ is a run's (copied and hashed) or a named tool's (the probe), not both."""
     on_disk = {p.name for p in SCRIPTS.glob("*.py")} - {"__init__.py"}
-    assert set(engine.SCRIPT_FILES) == on_disk
+    assert set(engine.SCRIPT_FILES) | set(engine.TOOL_FILES) == on_disk
+    assert not set(engine.SCRIPT_FILES) & set(engine.TOOL_FILES)
     assert len(engine.SCRIPT_FILES) == len(set(engine.SCRIPT_FILES))
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granscalp import campaign, compaction_model, config, estimate, execute, store
+from granscalp import campaign, compaction_model, config, engine, estimate, execute, store
 
 from .conftest import ROOT, TINY, invoke
 
@@ -68,14 +68,18 @@ def test_calibrate_writes_the_rates_the_dry_run_then_uses(tmp_path, monkeypatch,
     assert "shear_core_h" in dry.output
     # It records this boot and the machine probe: its own dry runs know it for this machine's.
     assert data["boot_id"] == estimate.boot_id()
-    assert data["probe_particle_steps_per_s"] > 1e4
+    assert all(data[key] > 1e4 for key in estimate.PROBES)
+    assert "probes (particle-steps per CPU second): " in result.output
     assert "machine: calibration measured on this machine (this boot)" in dry.output
 
 
 # ------------------------------------------------------------------ estimates that know the machine
-def _check(monkeypatch, calibration, here=2.0e6, boot="boot-b"):
+SMALL, LARGE = estimate.PROBES
+
+
+def _check(monkeypatch, calibration, here=2.0e6, large=1.3e6, boot="boot-b"):
     monkeypatch.setattr(estimate, "boot_id", lambda: boot)
-    monkeypatch.setattr(estimate, "probe_of_this_boot", lambda: here)
+    monkeypatch.setattr(estimate, "probe_of_this_boot", lambda: {SMALL: here, LARGE: large})
     return estimate.machine_check(calibration)
 
 
@@ -111,6 +115,50 @@ def test_another_machine_is_told_by_its_probe_and_its_estimate_scaled(monkeypatc
     assert estimate.shear_core_hours({}, d, calibration, slow["ratio"]) == pytest.approx(5.0)
 
 
+def test_a_machine_whose_rate_falls_sooner_with_n_is_told_by_the_large_probe(monkeypatch):
+    """The case the 900-disk probe missed (README: 0.81x at 900 disks, 0.50x at 4,000): the 16,384-disk probe
+    calls the calibration foreign, and the estimate is scaled by each probe's ratio at its size, log-log between."""
+    calibration = {SMALL: 2.0e6, LARGE: 1.3e6, "points": [{"n_particles": 1000, "particle_steps_per_s": 1e6}]}
+    same = _check(monkeypatch, calibration, here=1.9e6, large=1.2e6)
+    assert same["same"] is True
+    assert estimate.speed(same, 16384) == 1.0
+    assert "0.95x (900 disks)" in same["text"]
+    assert "0.92x (16,384 disks)" in same["text"]
+    falls = _check(monkeypatch, calibration, here=1.9e6, large=0.65e6)
+    assert falls["same"] is False
+    assert "FOREIGN" in falls["text"]
+    assert "0.50x (16,384 disks)" in falls["text"]
+    assert falls["ratios"] == [[900, pytest.approx(0.95)], [16384, pytest.approx(0.5)]]
+    assert estimate.speed(falls, 900) == pytest.approx(0.95)
+    assert estimate.speed(falls, 100) == pytest.approx(0.95)  # held beyond the probes' sizes
+    assert estimate.speed(falls, 70000) == pytest.approx(0.5)
+    assert estimate.speed(falls, int(np.sqrt(900 * 16384))) == pytest.approx(np.sqrt(0.95 * 0.5), rel=1e-3)
+    monkeypatch.setattr(estimate, "shear_steps", lambda params, diameters: 3.6e6)
+    d = np.full(16384, 1e-3)
+    unscaled = estimate.shear_core_hours({}, d, calibration)
+    assert estimate.shear_core_hours({}, d, calibration, estimate.speed(falls, d.size)) == pytest.approx(2 * unscaled)
+    # A machine slower at 900 disks only is foreign too: one probe beyond the tolerance is enough.
+    assert _check(monkeypatch, calibration, here=0.5e6, large=1.3e6)["same"] is False
+
+
+def test_a_probe_kept_without_the_large_one_is_measured_afresh(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.setattr(estimate, "boot_id", lambda: "boot-a")
+    calls = []
+    monkeypatch.setattr(estimate, "probes", lambda: calls.append(1) or {SMALL: 2e6, LARGE: 1e6})
+    estimate.probe_path().parent.mkdir(parents=True)
+    estimate.probe_path().write_text(json.dumps({"boot_id": "boot-a", SMALL: 3e6}))  # an older version's file
+    assert estimate.probe_of_this_boot() == {SMALL: 2e6, LARGE: 1e6}
+    assert estimate.probe_of_this_boot() == {SMALL: 2e6, LARGE: 1e6}
+    assert len(calls) == 1  # kept for the rest of the boot
+
+
+@pytest.mark.slow
+def test_the_probe_refuses_a_lattice_that_cannot_be_periodic(yade_available):
+    with pytest.raises(estimate.EngineError, match="even SIDE"):
+        engine.run_json(engine.SCRIPT_DIR / "probe.py", ["10", "3"])
+
+
 def test_a_machine_that_cannot_probe_keeps_its_estimate_and_says_why(monkeypatch):
     def missing():
         raise estimate.EngineError("engine.build: expected YADE's 'yade' on PATH, got none")
@@ -126,7 +174,7 @@ def test_a_machine_that_cannot_probe_keeps_its_estimate_and_says_why(monkeypatch
 
 def test_the_shipped_calibration_has_its_machine_s_probe():
     data = json.loads(estimate.DEFAULT.read_text())
-    assert data["probe_particle_steps_per_s"] > 0
+    assert all(data[key] > 0 for key in estimate.PROBES)
     assert "boot_id" not in data, "a shipped calibration must be probed on every machine, its own included"
 
 
@@ -136,14 +184,15 @@ def test_the_dry_run_says_when_its_calibration_is_another_machine_s(tmp_path, mo
     estimate is 5x that of the same calibration recorded at this machine's probe rate."""
     monkeypatch.setenv("HOME", str(tmp_path / "home"))  # this boot's probe measured afresh, kept there
     here = estimate.probe_of_this_boot()
-    assert here > 1e4
+    assert set(here) == set(estimate.PROBES)
+    assert all(rate > 1e4 for rate in here.values())
     assert estimate.probe_path().is_file()
     assert estimate.probe_of_this_boot() == here
     hours = {}
     for name, factor in (("same", 1.0), ("fast", 5.0)):
         target = tmp_path / f"{name}.json"
         points = [{"n_particles": 1000, "particle_steps_per_s": 2e6}]
-        target.write_text(json.dumps({"points": points, "probe_particle_steps_per_s": factor * here}))
+        target.write_text(json.dumps({"points": points, **{key: factor * rate for key, rate in here.items()}}))
         monkeypatch.setenv("GRANSCALP_CALIBRATION", str(target))
         dry = invoke("sweep", str(TINY), "--out", str(tmp_path / "c"), "--dry-run")
         assert dry.exit_code == 0, dry.output
@@ -250,3 +299,35 @@ def test_the_dry_run_prices_each_packing_once_and_a_made_one_not_at_all(tmp_path
     assert again.packings_to_make == 0
     assert again.compaction_core_hours == 0.0
     assert again.core_hours == pytest.approx(first.shear_core_hours)
+
+
+def test_the_shipped_calibration_s_points_are_the_one_thread_means_of_the_scaling_rows():
+    from benchmarks.calibration_points import points
+
+    table = pd.DataFrame(
+        {
+            "n_particles": [1000, 1000, 1000, 1000, 30000, 30000],
+            "s": [0.2, 0.8, 0.2, 0.2, 0.2, 0.2],
+            "threads": [1, 1, 2, 1, 1, 1],
+            "status": ["completed"] * 4 + ["completed", "failed"],
+            "particle_steps_per_s": [2e6, 3e6, 9e6, 4e6, 1e6, 5e6],
+            "foreign_cores": [0.0, 0.3, 0.0, 0.1, 0.05, 0.0],
+        }
+    )
+    found = points([table.iloc[:3], table.iloc[3:]])
+    assert found == [
+        {
+            "n_particles": 1000,
+            "particle_steps_per_s": pytest.approx(3e6),
+            "size_spans": [0.2, 0.8],
+            "rows": 3,
+            "foreign_cores_max": 0.3,
+        },
+        {
+            "n_particles": 30000,
+            "particle_steps_per_s": pytest.approx(1e6),
+            "size_spans": [0.2],
+            "rows": 1,
+            "foreign_cores_max": 0.05,
+        },
+    ]
