@@ -12,10 +12,10 @@ calibration is probed on every machine, its own included.  Usage::
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -54,41 +54,31 @@ def probe_rates(measured: list[dict]) -> tuple[dict, str]:
     return rates, f"the median of {len(measured)} medians of three ({ranges})"
 
 
-def _option(argv: list[str], name: str) -> tuple[str | None, list[str]]:
-    """The value of ``name`` in ``argv`` and the rest; an error naming the option if it has none."""
-    if name not in argv:
-        return None, argv
-    k = argv.index(name)
-    if k + 1 == len(argv):
-        raise SystemExit(f"error: {name}: expected a path, got none")
-    return argv[k + 1], argv[:k] + argv[k + 2 :]
-
-
-def main(argv: list[str]) -> int:
-    out, argv = _option(argv, "--out")
-    out = Path(out) if out else estimate.DEFAULT
-    probes_file, argv = _option(argv, "--probes")
-    if not argv:
-        print("error: expected scaling tables (runs/bench/scaling*.csv), got none", file=sys.stderr)
-        return 2
-    measured = points([pd.read_csv(path) for path in argv])
-    probe_runs = json.loads(Path(probes_file).read_text()) if probes_file else [estimate.probes()]
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("tables", type=Path, nargs="+", help="scaling tables (runs/bench/scaling*.csv)")
+    parser.add_argument("--probes", type=Path, help="a JSON list of estimate.probes() results; else measured now")
+    parser.add_argument("--out", type=Path, default=estimate.DEFAULT)
+    args = parser.parse_args(argv)
+    measured = points([pd.read_csv(path) for path in args.tables])
+    probe_runs = json.loads(args.probes.read_text()) if args.probes else [estimate.probes()]
     rates, spread = probe_rates(probe_runs)
     data = {
         "machine": platform.node(),
         "measured": time.strftime("%Y-%m-%d %H:%M"),
         "points": measured,
-        "note": f"python -m benchmarks.calibration_points {' '.join(argv)}: the shear stage, double, one thread, "
+        "note": f"python -m benchmarks.calibration_points {' '.join(map(str, args.tables))}: the shear stage, "
+        "double, one thread, "
         "the mean of each size's one-thread rows (the tables of python -m benchmarks.run scaling and its long "
         "variants; the engine giving the grains ids along x); beyond the ends the rate is held",
         **rates,
         "probe_note": "yade_scripts/probe.py at 900 and 16,384 disks (estimate.PROBES), one thread, per CPU second: "
         f"{spread}, measured on the machine of the points' tables",
     }
-    write_atomic(out, json.dumps(data, indent=1) + "\n")
+    write_atomic(args.out, json.dumps(data, indent=1) + "\n")
     print(json.dumps(data, indent=1))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    raise SystemExit(main())

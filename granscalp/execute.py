@@ -444,12 +444,11 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             continue
         diameters = campaign.diameters_for(r.params)
         disks[r.run_id] = len(diameters)
+        speed = estimate.speed(machine, len(diameters))  # this machine over the calibration's, at this N
         row |= {
             "box_width_dmax": estimate.box_width_in_dmax(diameters, r.params["sample"]["aspect_ratio"]),
             "shear_steps": estimate.shear_steps(r.params, diameters),
-            "shear_core_h": estimate.shear_core_hours(
-                r.params, diameters, calibration, estimate.speed(machine, len(diameters))
-            ),
+            "shear_core_h": estimate.shear_core_hours(r.params, diameters, calibration, speed),
             "compaction_steps": None,
             "compaction_core_h": 0.0,
         }
@@ -459,7 +458,7 @@ def preview(cfg: Config, folder: Path, backend: Backend, retry_failed: bool = Fa
             fact = estimate.compaction_facts(r.params, diameters)
             row["compaction_steps"] = compaction_model.predict(model, fact)
             row["compaction_core_h"] = estimate.compaction_core_hours(
-                len(diameters), row["compaction_steps"], calibration, estimate.speed(machine, len(diameters))
+                len(diameters), row["compaction_steps"], calibration, speed
             )
             beyond += compaction_model.outside(model, fact)
         rows.append(row)
